@@ -1,0 +1,180 @@
+//! The command line. `main.rs` only calls [`main`], so every command is testable as a library.
+//!
+//! Exit codes: 0 success; 1 the simulation went unstable (results with `status: unstable` are
+//! still written); 2 bad input (design file, options); 3 writing results failed.
+
+use crate::design::Design;
+use crate::eval::{self, EvalError, Progress, RunOptions};
+use clap::{Parser, Subcommand};
+use std::path::{Path, PathBuf};
+
+/// Exit code: success.
+pub const EXIT_OK: i32 = 0;
+/// Exit code: the simulation went unstable.
+pub const EXIT_UNSTABLE: i32 = 1;
+/// Exit code: bad input.
+pub const EXIT_INPUT: i32 = 2;
+/// Exit code: results could not be written.
+pub const EXIT_IO: i32 = 3;
+
+/// Baffle design for partly filled tanks with a weakly-compressible SPH solver.
+#[derive(Parser, Debug)]
+#[command(name = "sloshing-opt", version, about, long_about = None)]
+pub struct Cli {
+    /// The command to run.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// Commands.
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Run one tank-and-baffle design under its lateral acceleration and measure peak H/L,
+    /// integrated sloshing and baffle volume.
+    Eval(EvalArgs),
+}
+
+/// Arguments of `eval`.
+#[derive(clap::Args, Debug)]
+pub struct EvalArgs {
+    /// The design file (TOML).
+    pub design: PathBuf,
+    /// Output folder [default: results/runs/<design name>-<dim>d].
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Override the particle spacing resolution.dx (m).
+    #[arg(long)]
+    pub dx: Option<f64>,
+    /// Override the dimension resolution.dim (2 or 3).
+    #[arg(long)]
+    pub dim: Option<usize>,
+    /// Override the simulated end time excitation.end_time (s).
+    #[arg(long)]
+    pub end_time: Option<f64>,
+    /// Write a VTK frame (.vtp, with a .pvd series) every N output intervals.
+    #[arg(long)]
+    pub vtk_every: Option<usize>,
+    /// Worker threads [default: all cores].
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// No progress output.
+    #[arg(long)]
+    pub quiet: bool,
+    /// Print metrics.json to stdout.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Parse the command line and run; returns the exit code.
+pub fn main() -> i32 {
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            let code = if e.use_stderr() { EXIT_INPUT } else { EXIT_OK };
+            let _ = e.print();
+            return code;
+        }
+    };
+    run(cli)
+}
+
+/// Run a parsed command line; returns the exit code.
+pub fn run(cli: Cli) -> i32 {
+    match cli.command {
+        Command::Eval(args) => with_threads(args.threads, || eval_cmd(&args)),
+    }
+}
+
+fn with_threads(threads: Option<usize>, f: impl FnOnce() -> i32 + Send) -> i32 {
+    match threads {
+        None => f(),
+        Some(n) => match rayon::ThreadPoolBuilder::new().num_threads(n).build() {
+            Ok(pool) => pool.install(f),
+            Err(e) => {
+                eprintln!("error: --threads {n}: cannot start the thread pool: {e}");
+                EXIT_INPUT
+            }
+        },
+    }
+}
+
+/// Load a design and apply the command-line overrides (validated again).
+pub fn load_design(
+    path: &Path,
+    dx: Option<f64>,
+    dim: Option<usize>,
+    end_time: Option<f64>,
+) -> Result<Design, crate::design::DesignError> {
+    let mut d = Design::from_file(path)?;
+    if let Some(dx) = dx {
+        d.resolution.dx = dx;
+    }
+    if let Some(dim) = dim {
+        d.resolution.dim = dim;
+    }
+    if let Some(t) = end_time {
+        d.excitation.end_time = t;
+    }
+    d.validate()
+        .map_err(|e| e.in_file(&format!("{} (with command-line overrides)", path.display())))?;
+    Ok(d)
+}
+
+fn eval_cmd(args: &EvalArgs) -> i32 {
+    let design = match load_design(&args.design, args.dx, args.dim, args.end_time) {
+        Ok(d) => d,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return EXIT_INPUT;
+        }
+    };
+    let out_dir = args.out.clone().unwrap_or_else(|| {
+        PathBuf::from("results/runs").join(format!("{}-{}d", design.name, design.resolution.dim))
+    });
+    let opts = RunOptions {
+        vtk_every: args.vtk_every,
+        frames_dir: None,
+        progress: if args.quiet {
+            Progress::Quiet
+        } else {
+            Progress::Auto
+        },
+    };
+    match eval::evaluate(&design, &out_dir, &opts) {
+        Ok(out) => {
+            let m = &out.metrics;
+            if args.json {
+                println!("{}", serde_json::to_string_pretty(m).unwrap_or_default());
+            } else if !args.quiet {
+                println!(
+                    "{}: {}D dx={} m, {} fluid + {} boundary particles, {} steps in {:.1} s ({:.0} particle-steps/s)",
+                    m.design, m.dim, m.dx, m.fluid_particles, m.boundary_particles, m.steps, m.wall_seconds, m.particle_steps_per_second
+                );
+                println!(
+                    "peak H/L = {:.4} at tau = {:.3} (rest {:.4}), integrated sloshing = {:.4}, baffle volume = {:.3e} m^3, max volume drift = {:.2e}",
+                    m.peak_h_over_l, m.peak_tau, m.rest_h_over_l, m.integrated_sloshing, m.baffle_volume_m3, m.max_volume_drift
+                );
+                println!("results in {}", out_dir.display());
+            }
+            if let Some(f) = &m.failure {
+                eprintln!("error: {f}");
+                EXIT_UNSTABLE
+            } else {
+                EXIT_OK
+            }
+        }
+        Err(EvalError::Design(e)) => {
+            let e = if e.file == "<design>" {
+                e.in_file(&args.design.display().to_string())
+            } else {
+                e
+            };
+            eprintln!("error: {e}");
+            EXIT_INPUT
+        }
+        Err(EvalError::Io(e)) => {
+            eprintln!("error: writing results: {e}");
+            EXIT_IO
+        }
+    }
+}

@@ -1,0 +1,528 @@
+//! Tank-and-baffle design files (TOML). Every key, its unit and default are documented in
+//! `docs/design-format.md`; unknown keys are errors.
+
+use crate::kernel::KernelKind;
+use crate::solver::DensityMethod;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// An error in a design file: which file, which key, what is wrong and what is allowed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{file}: {message}")]
+pub struct DesignError {
+    /// the file (or `<design>` for designs built in code)
+    pub file: String,
+    /// the key at fault (`tank.fill`), or empty for syntax errors
+    pub key: String,
+    /// the full message
+    pub message: String,
+}
+
+impl DesignError {
+    /// An error about `key`.
+    pub fn key(key: &str, message: impl Into<String>) -> Self {
+        DesignError {
+            file: "<design>".into(),
+            key: key.into(),
+            message: format!("{key}: {}", message.into()),
+        }
+    }
+    /// Attach the file name.
+    pub fn in_file(mut self, file: &str) -> Self {
+        self.file = file.into();
+        self
+    }
+}
+
+/// The tank: a closed box (floor, four walls, lid). Axes: x along the length (the excitation),
+/// y across the width (3D only), z up.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Tank {
+    /// inner length along x (m)
+    pub length: f64,
+    /// inner height along z, floor to lid (m)
+    pub height: f64,
+    /// inner width along y (m); 3D only, also used to express 2D baffle volumes per tank width
+    pub width: f64,
+    /// liquid depth at rest as a fraction of the tank height (0 < fill < 1)
+    pub fill: f64,
+}
+
+/// The excitation: the tank is accelerated in -x, so the liquid feels +a along x.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Excitation {
+    /// felt lateral acceleration a along +x (m/s^2)
+    pub acceleration: f64,
+    /// how long the acceleration acts, from t = 0 (s)
+    pub duration: f64,
+    /// smooth (1 - cos) ramp-up time of the acceleration (s); default 0 (a step)
+    #[serde(default)]
+    pub ramp: f64,
+    /// simulated end time (s)
+    pub end_time: f64,
+    /// gravity (m/s^2); default 9.81
+    #[serde(default = "default_gravity")]
+    pub gravity: f64,
+}
+
+fn default_gravity() -> f64 {
+    9.81
+}
+
+/// Baffles: vertical plates standing on the floor, spanning the width, optionally perforated.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct Baffles {
+    /// number of baffles (0 = no baffle)
+    pub count: usize,
+    /// x of each baffle's mid-plane (m); empty = equally spaced at k L/(count + 1)
+    pub positions: Vec<f64>,
+    /// height from the floor (m); the tank height makes a full-height baffle
+    pub height: f64,
+    /// thickness along x (m)
+    pub thickness: f64,
+    /// holes per baffle (0 = solid), equally spaced across the width at one centre height
+    pub holes: usize,
+    /// hole length along y (m)
+    pub hole_length: f64,
+    /// hole height along z (m)
+    pub hole_height: f64,
+    /// height of the hole centres above the floor (m)
+    pub hole_centre_height: f64,
+}
+
+impl Default for Baffles {
+    fn default() -> Self {
+        Baffles {
+            count: 0,
+            positions: Vec::new(),
+            height: 0.0,
+            thickness: 0.01,
+            holes: 0,
+            hole_length: 0.0,
+            hole_height: 0.0,
+            hole_centre_height: 0.0,
+        }
+    }
+}
+
+/// Spatial resolution.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct Resolution {
+    /// particle spacing (m); default 0.005
+    pub dx: f64,
+    /// 2 or 3; default 3
+    pub dim: usize,
+}
+
+impl Default for Resolution {
+    fn default() -> Self {
+        Resolution { dx: 0.005, dim: 3 }
+    }
+}
+
+/// How tank walls and baffles are modelled.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum BoundaryMethod {
+    /// fixed boundary particles, as many layers as the kernel support needs (default)
+    #[default]
+    FixedParticles,
+    /// Monaghan (1994) repulsive particles, one layer
+    Repulsive,
+    /// tank walls as reflective planes with damping; baffles stay fixed particles
+    Reflective,
+}
+
+/// Solver options. All have defaults.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct SolverOptions {
+    /// kernel: cubic-spline (default), wendland-c2, poly6, spiky, lucy, gaussian
+    pub kernel: KernelKind,
+    /// smoothing length over particle spacing h/dx; default 1.2
+    pub h_ratio: f64,
+    /// density approach: rate (default) or summation
+    pub density: DensityMethod,
+    /// Shepard normalisation of the summation density; default true
+    pub shepard: bool,
+    /// delta-SPH density diffusion coefficient (rate density); default 0.1, 0 allowed
+    pub delta: f64,
+    /// Monaghan artificial viscosity alpha; default 0.01, 0 allowed
+    pub alpha: f64,
+    /// dynamic viscosity mu (Pa s) of the Morris laminar term; default 1.0e-3 (water), 0 allowed
+    pub viscosity: f64,
+    /// rest density rho0 (kg/m^3); default 1000
+    pub rho0: f64,
+    /// Tait exponent gamma; default 7
+    pub gamma: f64,
+    /// speed of sound c0 (m/s); default: c0_factor x the expected maximum speed
+    pub c0: Option<f64>,
+    /// c0 over the expected maximum speed, used when c0 is not given; default 10
+    pub c0_factor: f64,
+    /// Courant number C of dt = C min(h/(c0+v_max), sqrt(h/a_max), h^2/nu); default 0.2
+    pub cfl: f64,
+    /// allowed fluid density band as fractions of rho0; default [0.7, 1.3]
+    pub density_band: [f64; 2],
+    /// the run stops if dt falls below this fraction of the initial C h/c0; default 1e-3
+    pub dt_floor_ratio: f64,
+    /// walls and baffles: fixed-particles (default), repulsive, reflective
+    pub boundary: BoundaryMethod,
+    /// fraction of normal velocity lost at a reflective wall; default 0.1
+    pub wall_damping: f64,
+    /// velocity relaxation rate (1/s) for steady-state runs; default 0 (off)
+    pub damping_rate: f64,
+    /// relaxation applies while t < damping_until (s); default 0
+    pub damping_until: f64,
+}
+
+impl Default for SolverOptions {
+    fn default() -> Self {
+        SolverOptions {
+            kernel: KernelKind::CubicSpline,
+            h_ratio: 1.2,
+            density: DensityMethod::Rate,
+            shepard: true,
+            delta: 0.1,
+            alpha: 0.01,
+            viscosity: 1.0e-3,
+            rho0: 1000.0,
+            gamma: 7.0,
+            c0: None,
+            c0_factor: 10.0,
+            cfl: 0.2,
+            density_band: [0.7, 1.3],
+            dt_floor_ratio: 1e-3,
+            boundary: BoundaryMethod::FixedParticles,
+            wall_damping: 0.1,
+            damping_rate: 0.0,
+            damping_until: 0.0,
+        }
+    }
+}
+
+/// Output cadence and gauges.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct Output {
+    /// time between rows of timeseries.csv (s); default 0.0025
+    pub interval: f64,
+    /// distance of the wall gauges from the inner wall faces, in units of dx; default: the
+    /// kernel support rounded up to whole dx (3 for the cubic spline at h = 1.2 dx), so the
+    /// gauge's kernel does not reach the wall, where fixed boundary particles disturb the
+    /// surface within about one kernel support (measured on the steady tilt at dx = 5 mm:
+    /// slope 15 % low with the gauge at 1 dx, 2.6 % high at 2 dx, 0.1 % low at 3 dx)
+    pub gauge_offset: Option<f64>,
+}
+
+impl Default for Output {
+    fn default() -> Self {
+        Output {
+            interval: 0.0025,
+            gauge_offset: None,
+        }
+    }
+}
+
+/// A complete design file.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Design {
+    /// name used in outputs; default: the file stem
+    #[serde(default)]
+    pub name: String,
+    /// free text
+    #[serde(default)]
+    pub description: String,
+    /// the tank
+    pub tank: Tank,
+    /// the excitation
+    pub excitation: Excitation,
+    /// the baffles (default: none)
+    #[serde(default)]
+    pub baffles: Baffles,
+    /// resolution
+    #[serde(default)]
+    pub resolution: Resolution,
+    /// solver options
+    #[serde(default)]
+    pub solver: SolverOptions,
+    /// output options
+    #[serde(default)]
+    pub output: Output,
+}
+
+impl Design {
+    /// Parse a design from TOML text. `file` names the source in messages.
+    pub fn from_toml(text: &str, file: &str) -> Result<Design, DesignError> {
+        let mut d: Design = toml::from_str(text).map_err(|e| {
+            let key = e.span().map(|s| key_at(text, s.start)).unwrap_or_default();
+            let detail = format!("{e}").trim_end().to_string();
+            DesignError {
+                file: file.into(),
+                message: if key.is_empty() {
+                    detail
+                } else {
+                    format!("{key}: {detail}")
+                },
+                key,
+            }
+        })?;
+        if d.name.is_empty() {
+            d.name = Path::new(file)
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_else(|| "design".into());
+        }
+        d.validate().map_err(|e| e.in_file(file))?;
+        Ok(d)
+    }
+
+    /// Read and parse a design file.
+    pub fn from_file(path: &Path) -> Result<Design, DesignError> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| DesignError {
+            file: file.clone(),
+            key: String::new(),
+            message: format!("cannot read the design file: {e}"),
+        })?;
+        Design::from_toml(&text, &file)
+    }
+
+    /// Check every value against its allowed range (geometry that depends on dx is checked by the
+    /// generator).
+    pub fn validate(&self) -> Result<(), DesignError> {
+        let t = &self.tank;
+        positive("tank.length", t.length)?;
+        positive("tank.height", t.height)?;
+        positive("tank.width", t.width)?;
+        if !(t.fill > 0.0 && t.fill < 1.0) {
+            return Err(DesignError::key(
+                "tank.fill",
+                format!(
+                    "{} is not allowed: the fill fraction must lie strictly between 0 and 1",
+                    t.fill
+                ),
+            ));
+        }
+        let e = &self.excitation;
+        finite_nonneg("excitation.acceleration", e.acceleration.abs())?;
+        finite_nonneg("excitation.duration", e.duration)?;
+        finite_nonneg("excitation.ramp", e.ramp)?;
+        positive("excitation.end_time", e.end_time)?;
+        finite_nonneg("excitation.gravity", e.gravity)?;
+        let r = &self.resolution;
+        positive("resolution.dx", r.dx)?;
+        if r.dim != 2 && r.dim != 3 {
+            return Err(DesignError::key(
+                "resolution.dim",
+                format!("{} is not allowed: use 2 or 3", r.dim),
+            ));
+        }
+        let s = &self.solver;
+        positive("solver.h_ratio", s.h_ratio)?;
+        finite_nonneg("solver.delta", s.delta)?;
+        finite_nonneg("solver.alpha", s.alpha)?;
+        finite_nonneg("solver.viscosity", s.viscosity)?;
+        positive("solver.rho0", s.rho0)?;
+        positive("solver.gamma", s.gamma)?;
+        if let Some(c0) = s.c0 {
+            positive("solver.c0", c0)?;
+        }
+        positive("solver.c0_factor", s.c0_factor)?;
+        if !(s.cfl > 0.0 && s.cfl <= 1.0) {
+            return Err(DesignError::key(
+                "solver.cfl",
+                format!(
+                    "{} is not allowed: the Courant number must lie in (0, 1]",
+                    s.cfl
+                ),
+            ));
+        }
+        if !(s.density_band[0] > 0.0 && s.density_band[0] < 1.0 && s.density_band[1] > 1.0) {
+            return Err(DesignError::key(
+                "solver.density_band",
+                format!(
+                    "{:?} is not allowed: use [low, high] with 0 < low < 1 < high",
+                    s.density_band
+                ),
+            ));
+        }
+        positive("solver.dt_floor_ratio", s.dt_floor_ratio)?;
+        if !(0.0..=1.0).contains(&s.wall_damping) {
+            return Err(DesignError::key(
+                "solver.wall_damping",
+                format!(
+                    "{} is not allowed: use a fraction in [0, 1]",
+                    s.wall_damping
+                ),
+            ));
+        }
+        finite_nonneg("solver.damping_rate", s.damping_rate)?;
+        finite_nonneg("solver.damping_until", s.damping_until)?;
+        positive("output.interval", self.output.interval)?;
+        if let Some(g) = self.output.gauge_offset {
+            finite_nonneg("output.gauge_offset", g)?;
+        }
+        let b = &self.baffles;
+        if b.count > 0 {
+            positive("baffles.height", b.height)?;
+            positive("baffles.thickness", b.thickness)?;
+            if b.height > t.height * (1.0 + 1e-9) {
+                return Err(DesignError::key(
+                    "baffles.height",
+                    format!("{} m is taller than the tank ({} m)", b.height, t.height),
+                ));
+            }
+            if !b.positions.is_empty() && b.positions.len() != b.count {
+                return Err(DesignError::key(
+                    "baffles.positions",
+                    format!(
+                        "{} positions given for {} baffles: give one per baffle or none",
+                        b.positions.len(),
+                        b.count
+                    ),
+                ));
+            }
+            for (k, &x) in b.positions.iter().enumerate() {
+                if !(x > 0.0 && x < t.length) {
+                    return Err(DesignError::key(
+                        "baffles.positions",
+                        format!(
+                            "baffle {k} at x = {x} m lies outside the tank (0, {}) m",
+                            t.length
+                        ),
+                    ));
+                }
+            }
+            if b.holes > 0 {
+                positive("baffles.hole_length", b.hole_length)?;
+                positive("baffles.hole_height", b.hole_height)?;
+                finite_nonneg("baffles.hole_centre_height", b.hole_centre_height)?;
+                if b.hole_height > b.height {
+                    return Err(DesignError::key(
+                        "baffles.hole_height",
+                        format!(
+                            "{} m is larger than the baffle height {} m",
+                            b.hole_height, b.height
+                        ),
+                    ));
+                }
+                let lo = b.hole_centre_height - 0.5 * b.hole_height;
+                let hi = b.hole_centre_height + 0.5 * b.hole_height;
+                if lo < -1e-12 || hi > b.height + 1e-12 {
+                    return Err(DesignError::key(
+                        "baffles.hole_centre_height",
+                        format!(
+                            "holes from z = {lo:.4} to {hi:.4} m lie outside the baffle (0 to {} m)",
+                            b.height
+                        ),
+                    ));
+                }
+                if b.holes as f64 * b.hole_length > t.width {
+                    return Err(DesignError::key(
+                        "baffles.hole_length",
+                        format!(
+                            "{} holes of {} m do not fit in the tank width {} m (they would overlap)",
+                            b.holes, b.hole_length, t.width
+                        ),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+fn positive(key: &str, v: f64) -> Result<(), DesignError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(DesignError::key(
+            key,
+            format!("{v} is not allowed: it must be a positive number"),
+        ))
+    }
+}
+
+fn finite_nonneg(key: &str, v: f64) -> Result<(), DesignError> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(())
+    } else {
+        Err(DesignError::key(
+            key,
+            format!("{v} is not allowed: it must be a number >= 0"),
+        ))
+    }
+}
+
+/// The dotted key around byte offset `pos` of a TOML text: the nearest `[table]` header above
+/// plus the key on that line.
+fn key_at(text: &str, pos: usize) -> String {
+    let pos = pos.min(text.len());
+    let before = &text[..pos];
+    let line_start = before.rfind('\n').map(|i| i + 1).unwrap_or(0);
+    let line_end = text[pos..]
+        .find('\n')
+        .map(|i| pos + i)
+        .unwrap_or(text.len());
+    let line = text[line_start..line_end].trim();
+    let table = before
+        .lines()
+        .rev()
+        .map(str::trim)
+        .find(|l| l.starts_with('[') && l.ends_with(']'))
+        .map(|l| l.trim_matches(|c| c == '[' || c == ']').trim().to_string());
+    let key = line.split('=').next().unwrap_or("").trim();
+    if line.starts_with('[') {
+        return line.trim_matches(|c| c == '[' || c == ']').to_string();
+    }
+    match table {
+        Some(t) if !key.is_empty() => format!("{t}.{key}"),
+        Some(t) => t,
+        None => key.to_string(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const BASE: &str = r#"
+[tank]
+length = 0.37
+height = 0.14
+width = 0.3
+fill = 0.25
+[excitation]
+acceleration = 1.6
+duration = 1.0
+end_time = 1.0
+"#;
+
+    #[test]
+    fn parses_minimal_design_with_defaults() {
+        let d = Design::from_toml(BASE, "x.toml").unwrap();
+        assert_eq!(d.name, "x");
+        assert_eq!(d.solver.h_ratio, 1.2);
+        assert_eq!(d.baffles.count, 0);
+    }
+
+    #[test]
+    fn unknown_key_is_named() {
+        let text = BASE.replace("fill = 0.25", "fill = 0.25\nfil = 3");
+        let e = Design::from_toml(&text, "x.toml").unwrap_err();
+        assert!(e.message.contains("fil"), "{e}");
+        assert_eq!(e.key, "tank.fil");
+    }
+
+    #[test]
+    fn fill_above_one_is_refused() {
+        let text = BASE.replace("fill = 0.25", "fill = 1.2");
+        let e = Design::from_toml(&text, "x.toml").unwrap_err();
+        assert_eq!(e.key, "tank.fill");
+    }
+}

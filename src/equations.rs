@@ -1,0 +1,176 @@
+//! The SPH equations, one small function each (PySPH style). Vectors are `nalgebra::SVector<f64, D>`
+//! so each equation serves 2D and 3D. Notation: r_ij = x_i - x_j, v_ij = v_i - v_j,
+//! grad W = grad_i W(|r_ij|, h), m mass (kg), rho density (kg/m^D), p pressure (Pa).
+
+use nalgebra::SVector;
+
+/// Tait equation of state (Batchelor 1967; Monaghan 1994):
+/// p = B ((rho/rho0)^gamma - 1), B = rho0 c0^2 / gamma, gamma = 7 for water.
+#[derive(Clone, Copy, Debug)]
+pub struct Tait {
+    /// Rest density rho0 (kg/m^3).
+    pub rho0: f64,
+    /// Numerical speed of sound c0 (m/s).
+    pub c0: f64,
+    /// Polytropic exponent gamma (7 for water).
+    pub gamma: f64,
+}
+
+impl Tait {
+    /// B = rho0 c0^2 / gamma (Pa).
+    #[inline(always)]
+    pub fn b(&self) -> f64 {
+        self.rho0 * self.c0 * self.c0 / self.gamma
+    }
+
+    /// p(rho) (Pa).
+    #[inline(always)]
+    pub fn pressure(&self, rho: f64) -> f64 {
+        let r = rho / self.rho0;
+        // gamma = 7 is the common case: powi is several times faster than powf
+        let rg = if self.gamma == 7.0 {
+            let r2 = r * r;
+            r2 * r2 * r2 * r
+        } else {
+            r.powf(self.gamma)
+        };
+        self.b() * (rg - 1.0)
+    }
+
+    /// Inverse: rho(p) = rho0 (1 + p/B)^(1/gamma).
+    #[inline]
+    pub fn density(&self, p: f64) -> f64 {
+        self.rho0 * (1.0 + p / self.b()).max(0.0).powf(1.0 / self.gamma)
+    }
+
+    /// Hydrostatic density at depth `depth` (m) below a free surface under gravity `g`
+    /// (m/s^2): the density whose Tait pressure is rho0 g depth, so a tank at rest starts in
+    /// equilibrium. (The exact weakly-compressible column differs by O(g depth / c0^2).)
+    #[inline]
+    pub fn hydrostatic_density(&self, g: f64, depth: f64) -> f64 {
+        self.density(self.rho0 * g * depth.max(0.0))
+    }
+}
+
+/// Continuity equation term (Monaghan 1992): d rho_i/dt += m_j v_ij . grad W.
+#[inline(always)]
+pub fn continuity<const D: usize>(m_j: f64, vij: &SVector<f64, D>, gw: &SVector<f64, D>) -> f64 {
+    m_j * vij.dot(gw)
+}
+
+/// Density diffusion (delta-SPH, Molteni & Colagrossi 2009, Comput. Phys. Commun. 180, 861):
+/// d rho_i/dt += delta h c0 * 2 (rho_j - rho_i) (r_ji . grad W)/(r^2 + 0.01 h^2) * m_j/rho_j.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+pub fn density_diffusion<const D: usize>(
+    delta_h_c0: f64,
+    rho_i: f64,
+    rho_j: f64,
+    m_j: f64,
+    rij: &SVector<f64, D>,
+    r2: f64,
+    eta2: f64,
+    gw: &SVector<f64, D>,
+) -> f64 {
+    // r_ji . grad W = -r_ij . grad W
+    delta_h_c0 * 2.0 * (rho_j - rho_i) * (-rij.dot(gw)) / (r2 + eta2) * m_j / rho_j
+}
+
+/// Symmetric pressure gradient (Monaghan 1992):
+/// dv_i/dt += -m_j (p_i/rho_i^2 + p_j/rho_j^2) grad W. Returns the scalar factor multiplying
+/// grad W.
+#[inline(always)]
+pub fn pressure_factor(m_j: f64, p_over_rho2_i: f64, p_over_rho2_j: f64) -> f64 {
+    -m_j * (p_over_rho2_i + p_over_rho2_j)
+}
+
+/// Laminar viscosity (Morris, Fox & Zhu 1997, J. Comput. Phys. 136, 214):
+/// dv_i/dt += m_j (mu_i + mu_j) (r_ij . grad W) / (rho_i rho_j (r^2 + 0.01 h^2)) v_ij.
+/// Returns the scalar factor multiplying v_ij.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+pub fn morris_viscosity_factor<const D: usize>(
+    m_j: f64,
+    mu_sum: f64,
+    rho_i: f64,
+    rho_j: f64,
+    rij: &SVector<f64, D>,
+    r2: f64,
+    eta2: f64,
+    gw: &SVector<f64, D>,
+) -> f64 {
+    m_j * mu_sum * rij.dot(gw) / (rho_i * rho_j * (r2 + eta2))
+}
+
+/// Monaghan artificial viscosity (Monaghan 1992, Annu. Rev. Astron. Astrophys. 30, 543):
+/// Pi_ij = -alpha c0 mu_ij / rho_mean for v_ij . r_ij < 0, with mu_ij = h v_ij.r_ij/(r^2 + 0.01h^2);
+/// dv_i/dt += -m_j Pi_ij grad W. Returns the factor multiplying grad W (zero for receding pairs).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+pub fn artificial_viscosity_factor<const D: usize>(
+    m_j: f64,
+    alpha_c0_h: f64,
+    rho_mean: f64,
+    vij: &SVector<f64, D>,
+    rij: &SVector<f64, D>,
+    r2: f64,
+    eta2: f64,
+) -> f64 {
+    let vr = vij.dot(rij);
+    if vr >= 0.0 {
+        return 0.0;
+    }
+    let mu = vr / (r2 + eta2); // times h, folded into alpha_c0_h
+    let pi = -alpha_c0_h * mu / rho_mean;
+    -m_j * pi
+}
+
+/// Monaghan (1994, J. Comput. Phys. 110, 399) repulsive boundary force per unit mass on a fluid
+/// particle at r_ij from a repulsive particle: f = D_rep [(r0/r)^p1 - (r0/r)^p2] r_ij / r^2 for
+/// r < r0, zero beyond. D_rep (m^2/s^2) is of the order of the largest speed squared (5 g H).
+#[inline(always)]
+pub fn repulsive_force<const D: usize>(
+    d_rep: f64,
+    r0: f64,
+    p1: i32,
+    p2: i32,
+    rij: &SVector<f64, D>,
+    r2: f64,
+) -> SVector<f64, D> {
+    if r2 >= r0 * r0 || r2 <= 0.0 {
+        return SVector::zeros();
+    }
+    let r = r2.sqrt();
+    let q = r0 / r;
+    rij * (d_rep * (q.powi(p1) - q.powi(p2)) / r2)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tait_inverts() {
+        let eos = Tait {
+            rho0: 1000.0,
+            c0: 12.0,
+            gamma: 7.0,
+        };
+        for p in [-100.0, 0.0, 10.0, 1.0e4] {
+            let rho = eos.density(p);
+            assert!((eos.pressure(rho) - p).abs() < 1e-9 * (1.0 + p.abs()));
+        }
+        assert!((eos.pressure(1000.0)).abs() < 1e-12);
+        let rho = eos.hydrostatic_density(9.81, 0.1);
+        assert!((eos.pressure(rho) - 1000.0 * 9.81 * 0.1).abs() < 1e-6);
+    }
+
+    #[test]
+    fn repulsion_pushes_apart_inside_r0_only() {
+        let r = SVector::<f64, 2>::new(0.5, 0.0);
+        let f = repulsive_force(1.0, 1.0, 12, 4, &r, 0.25);
+        assert!(f[0] > 0.0);
+        let far = SVector::<f64, 2>::new(1.5, 0.0);
+        assert_eq!(repulsive_force(1.0, 1.0, 12, 4, &far, 2.25)[0], 0.0);
+    }
+}

@@ -1,0 +1,509 @@
+//! The parametric tank-and-baffle generator: a design in, particles on the dx lattice out.
+//!
+//! Lattice: particle centres at ((i + 1/2) dx, (j + 1/2) dx, (k + 1/2) dx); the inner faces of the
+//! tank are at x = 0, L; y = 0, W; z = 0, H, with L, W, H snapped to whole multiples of dx. Walls,
+//! floor and lid are `layers` = ceil(support/dx) rows of fixed boundary particles outside the
+//! inner box, so a fluid particle at the wall sees a full kernel. Baffles replace lattice columns
+//! inside the box; every dimension is snapped to whole particle rows and the realised values are
+//! reported. A design that cannot be resolved at this dx is refused with the dimension and why.
+
+use crate::design::{BoundaryMethod, Design, DesignError};
+use crate::equations::Tait;
+use crate::particles::{group, Kind, Particles};
+use crate::solver::{BodyForce, Domain, Plane, Repulsion, SimParams, Wall};
+use nalgebra::SVector;
+use serde::Serialize;
+
+/// The geometry as realised on the lattice (all in m, volumes in m^3).
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct Realised {
+    /// spatial dimension
+    pub dim: usize,
+    /// particle spacing
+    pub dx: f64,
+    /// inner tank length
+    pub length: f64,
+    /// inner tank height
+    pub height: f64,
+    /// inner tank width (3D: snapped; 2D: the design's width, used for volumes)
+    pub width: f64,
+    /// liquid depth at rest
+    pub fill_height: f64,
+    /// boundary layers around the tank
+    pub layers: usize,
+    /// x of each baffle's mid-plane
+    pub baffle_x: Vec<f64>,
+    /// baffle height
+    pub baffle_height: f64,
+    /// baffle thickness
+    pub baffle_thickness: f64,
+    /// holes per baffle
+    pub holes: usize,
+    /// hole length along y (3D)
+    pub hole_length: f64,
+    /// hole height along z (3D) or the 2D slot height
+    pub hole_height: f64,
+    /// hole (or slot) centre height
+    pub hole_centre_height: f64,
+    /// total baffle volume (m^3; 2D: per the tank width)
+    pub baffle_volume_m3: f64,
+}
+
+/// Everything a run of a design needs.
+pub struct Setup<const D: usize> {
+    /// the particles
+    pub particles: Particles<D>,
+    /// realised geometry
+    pub realised: Realised,
+    /// solver parameters
+    pub params: SimParams<D>,
+}
+
+fn refuse(key: &str, msg: String) -> DesignError {
+    DesignError::key(key, msg)
+}
+
+/// Rows of a length on the lattice: round(len/dx).
+fn rows(len: f64, dx: f64) -> i64 {
+    (len / dx + 1e-9).round() as i64
+}
+
+/// Column range [start, end) of a feature of `n` rows centred at `centre`.
+fn centred_range(centre: f64, n: i64, dx: f64) -> (i64, i64) {
+    let start = (centre / dx - 0.5 * n as f64 + 1e-9).round() as i64;
+    (start, start + n)
+}
+
+/// The expected maximum speed used for the default speed of sound: the dry-bed dam-break front
+/// speed 2 sqrt(g_eff h0) (Ritter), the fastest a layer of depth h0 released under the effective
+/// gravity g_eff = |(a, g)| can move (m/s).
+pub fn expected_max_speed(gravity: f64, accel: f64, depth: f64) -> f64 {
+    2.0 * ((gravity * gravity + accel * accel).sqrt() * depth).sqrt()
+}
+
+/// Generate the particles and parameters of a design in `D` dimensions at its resolution.
+pub fn generate<const D: usize>(design: &Design) -> Result<Setup<D>, DesignError> {
+    let dx = design.resolution.dx;
+    let t = &design.tank;
+    let b = &design.baffles;
+    let s = &design.solver;
+    let three = D == 3;
+    let nx = rows(t.length, dx);
+    let nz = rows(t.height, dx);
+    let ny = if three { rows(t.width, dx) } else { 1 };
+    for (key, n, what) in [
+        ("tank.length", nx, t.length),
+        ("tank.height", nz, t.height),
+        ("tank.width", ny, t.width),
+    ] {
+        if n < 4 && (three || key != "tank.width") {
+            return Err(refuse(
+                key,
+                format!("{what} m is only {n} particle rows at dx = {dx} m: at least 4 are needed"),
+            ));
+        }
+    }
+    let nfill = rows(t.fill * t.height, dx);
+    if nfill < 2 || nfill >= nz {
+        return Err(refuse(
+            "tank.fill",
+            format!(
+                "{} x {} m gives {nfill} particle rows of liquid at dx = {dx} m: at least 2 and fewer than the tank's {nz} are needed",
+                t.fill, t.height
+            ),
+        ));
+    }
+    let support = s.kernel.support_factor() * s.h_ratio * dx;
+    let layers = (support / dx - 1e-9).ceil().max(1.0) as i64;
+
+    // --- baffles on the lattice ---
+    let mut columns: Vec<(i64, i64)> = Vec::new();
+    let mut baffle_rows = 0i64;
+    let mut thick = 0i64;
+    let mut hole_rows = (0i64, 0i64);
+    let mut hole_cols: Vec<(i64, i64)> = Vec::new();
+    let mut hole_len_rows = 0i64;
+    if b.count > 0 {
+        thick = rows(b.thickness, dx);
+        if thick < 2 {
+            return Err(refuse(
+                "baffles.thickness",
+                format!(
+                    "{} m snaps to {thick} particle layer(s) at dx = {dx} m: at least 2 layers are needed to hold the liquid (use a thickness >= {:.4} m or a smaller dx)",
+                    b.thickness,
+                    1.5 * dx
+                ),
+            ));
+        }
+        baffle_rows = rows(b.height, dx).min(nz);
+        if baffle_rows < 1 {
+            return Err(refuse(
+                "baffles.height",
+                format!("{} m is below one particle row at dx = {dx} m", b.height),
+            ));
+        }
+        for k in 0..b.count {
+            let xc = if b.positions.is_empty() {
+                (k + 1) as f64 * nx as f64 * dx / (b.count + 1) as f64
+            } else {
+                b.positions[k]
+            };
+            let (c0, c1) = centred_range(xc, thick, dx);
+            if c0 < 1 || c1 > nx - 1 {
+                return Err(refuse(
+                    "baffles.positions",
+                    format!("baffle {k} at x = {xc:.4} m touches a tank wall: leave at least one particle column of liquid"),
+                ));
+            }
+            if let Some(&(_, prev_end)) = columns.last() {
+                if c0 <= prev_end {
+                    return Err(refuse(
+                        "baffles.count",
+                        format!("baffle {k} at x = {xc:.4} m overlaps or touches baffle {} at dx = {dx} m", k - 1),
+                    ));
+                }
+            }
+            columns.push((c0, c1));
+        }
+        if b.holes > 0 {
+            let (open_h, what) = if three {
+                (b.hole_height, "baffles.hole_height")
+            } else {
+                // 2D: the holes collapse into one horizontal slot with the same open area per
+                // unit width as the 3D baffle, so 2D and 3D baffles pass the same flow area.
+                (
+                    b.holes as f64 * b.hole_length * b.hole_height / t.width,
+                    "baffles.hole_height",
+                )
+            };
+            let nh = rows(open_h, dx);
+            if nh < 1 {
+                return Err(refuse(
+                    what,
+                    if three {
+                        format!(
+                            "{} m is smaller than dx = {dx} m: the hole cannot be resolved",
+                            b.hole_height
+                        )
+                    } else {
+                        format!(
+                            "in 2D the {} holes of {} x {} m become a slot of the same open area per width, {open_h:.5} m high, smaller than dx = {dx} m: it cannot be resolved",
+                            b.holes, b.hole_length, b.hole_height
+                        )
+                    },
+                ));
+            }
+            let (r0, r1) = centred_range(b.hole_centre_height, nh, dx);
+            if r0 < 0 || r1 > baffle_rows {
+                return Err(refuse(
+                    "baffles.hole_centre_height",
+                    format!(
+                        "the hole rows {r0}..{r1} (z = {:.4} to {:.4} m) lie outside the baffle's rows 0..{baffle_rows} at dx = {dx} m",
+                        r0 as f64 * dx,
+                        r1 as f64 * dx
+                    ),
+                ));
+            }
+            hole_rows = (r0, r1);
+            if three {
+                hole_len_rows = rows(b.hole_length, dx);
+                if hole_len_rows < 1 {
+                    return Err(refuse(
+                        "baffles.hole_length",
+                        format!(
+                            "{} m is smaller than dx = {dx} m: the hole cannot be resolved",
+                            b.hole_length
+                        ),
+                    ));
+                }
+                let w = ny as f64 * dx;
+                for k in 0..b.holes {
+                    let yc = (k as f64 + 0.5) * w / b.holes as f64;
+                    let (c0, c1) = centred_range(yc, hole_len_rows, dx);
+                    if c0 < 0 || c1 > ny {
+                        return Err(refuse(
+                            "baffles.hole_length",
+                            format!("hole {k} reaches outside the tank width at dx = {dx} m"),
+                        ));
+                    }
+                    if let Some(&(_, e)) = hole_cols.last() {
+                        if c0 <= e {
+                            return Err(refuse(
+                                "baffles.holes",
+                                format!("{} holes of {} m overlap at dx = {dx} m: leave at least one particle column between holes", b.holes, b.hole_length),
+                            ));
+                        }
+                    }
+                    hole_cols.push((c0, c1));
+                }
+            }
+        }
+    }
+    let in_hole = |j: i64, k: i64| -> bool {
+        if b.holes == 0 || k < hole_rows.0 || k >= hole_rows.1 {
+            return false;
+        }
+        !three || hole_cols.iter().any(|&(c0, c1)| j >= c0 && j < c1)
+    };
+    let baffle_at = |i: i64, j: i64, k: i64| -> bool {
+        k < baffle_rows && columns.iter().any(|&(c0, c1)| i >= c0 && i < c1) && !in_hole(j, k)
+    };
+
+    // --- realised geometry and volume ---
+    let width = if three { ny as f64 * dx } else { t.width };
+    let hole_area = if b.holes == 0 {
+        0.0
+    } else if three {
+        b.holes as f64 * (hole_len_rows as f64 * dx) * ((hole_rows.1 - hole_rows.0) as f64 * dx)
+    } else {
+        (hole_rows.1 - hole_rows.0) as f64 * dx * width
+    };
+    let baffle_volume = b.count.min(columns.len()) as f64
+        * (thick as f64 * dx)
+        * (baffle_rows as f64 * dx * width - hole_area);
+    let fill_height = nfill as f64 * dx;
+    let realised = Realised {
+        dim: D,
+        dx,
+        length: nx as f64 * dx,
+        height: nz as f64 * dx,
+        width,
+        fill_height,
+        layers: layers as usize,
+        baffle_x: columns
+            .iter()
+            .map(|&(c0, c1)| 0.5 * (c0 + c1) as f64 * dx)
+            .collect(),
+        baffle_height: baffle_rows as f64 * dx,
+        baffle_thickness: thick as f64 * dx,
+        holes: if b.count > 0 { b.holes } else { 0 },
+        hole_length: hole_len_rows as f64 * dx,
+        hole_height: (hole_rows.1 - hole_rows.0) as f64 * dx,
+        hole_centre_height: 0.5 * (hole_rows.0 + hole_rows.1) as f64 * dx,
+        baffle_volume_m3: baffle_volume,
+    };
+
+    // --- parameters ---
+    let accel = design.excitation.acceleration;
+    let g = design.excitation.gravity;
+    let c0 =
+        s.c0.unwrap_or_else(|| s.c0_factor * expected_max_speed(g, accel, fill_height));
+    let eos = Tait {
+        rho0: s.rho0,
+        c0,
+        gamma: s.gamma,
+    };
+    let h = s.h_ratio * dx;
+    let mut hi = SVector::<f64, D>::zeros();
+    hi[0] = realised.length;
+    if three {
+        hi[1] = realised.width;
+    }
+    hi[D - 1] = realised.height;
+    let mut walls = Vec::new();
+    if s.boundary == BoundaryMethod::Reflective {
+        for a in 0..D {
+            let mut n = SVector::<f64, D>::zeros();
+            n[a] = 1.0;
+            walls.push(Wall {
+                plane: Plane {
+                    point: SVector::zeros(),
+                    normal: n,
+                },
+                damping: s.wall_damping,
+            });
+            walls.push(Wall {
+                plane: Plane {
+                    point: hi,
+                    normal: -n,
+                },
+                damping: s.wall_damping,
+            });
+        }
+    }
+    let params = SimParams {
+        kernel: s.kernel,
+        h,
+        dx,
+        eos,
+        density: s.density,
+        shepard: s.shepard,
+        delta: s.delta,
+        alpha: s.alpha,
+        mu: s.viscosity,
+        cfl: s.cfl,
+        body: BodyForce {
+            gravity: g,
+            accel,
+            duration: design.excitation.duration,
+            ramp: design.excitation.ramp,
+        },
+        damping_rate: s.damping_rate,
+        damping_until: s.damping_until,
+        walls,
+        symmetry: Vec::new(),
+        repulsion: Repulsion {
+            r0: dx,
+            d: 5.0 * (g * g + accel * accel).sqrt() * fill_height,
+            p1: 12,
+            p2: 4,
+        },
+        domain: Some(Domain {
+            lo: SVector::zeros(),
+            hi,
+            tolerance: 0.5 * dx,
+        }),
+        density_band: s.density_band,
+        dt_floor: s.dt_floor_ratio * s.cfl * h / c0,
+    };
+
+    // --- particles ---
+    let vol = dx.powi(D as i32);
+    let mut particles = Particles::<D>::default();
+    let (jlo, jhi) = if three {
+        (-layers, ny + layers)
+    } else {
+        (0, 1)
+    };
+    let wall_kind = match s.boundary {
+        BoundaryMethod::FixedParticles => Some(Kind::Fixed),
+        BoundaryMethod::Repulsive => Some(Kind::Repulsive),
+        BoundaryMethod::Reflective => None,
+    };
+    let baffle_kind = if s.boundary == BoundaryMethod::Repulsive {
+        Kind::Repulsive
+    } else {
+        Kind::Fixed
+    };
+    for k in -layers..nz + layers {
+        for j in jlo..jhi {
+            for i in -layers..nx + layers {
+                let mut x = SVector::<f64, D>::zeros();
+                x[0] = (i as f64 + 0.5) * dx;
+                if three {
+                    x[1] = (j as f64 + 0.5) * dx;
+                }
+                x[D - 1] = (k as f64 + 0.5) * dx;
+                let depth = fill_height - x[D - 1];
+                let rho = eos.hydrostatic_density(g, depth);
+                let outside = [
+                    (-i).max(i - (nx - 1)),
+                    if three { (-j).max(j - (ny - 1)) } else { 0 },
+                    (-k).max(k - (nz - 1)),
+                ];
+                let out_max = outside.iter().copied().max().unwrap_or(0);
+                if out_max > 0 {
+                    let Some(kind) = wall_kind else { continue };
+                    if kind == Kind::Repulsive && out_max > 1 {
+                        continue; // one layer of repulsive particles
+                    }
+                    particles.push(x, SVector::zeros(), rho, rho * vol, kind, group::WALL);
+                } else if baffle_at(i, j, k) {
+                    particles.push(
+                        x,
+                        SVector::zeros(),
+                        rho,
+                        rho * vol,
+                        baffle_kind,
+                        group::BAFFLE,
+                    );
+                } else if k < nfill {
+                    particles.push(
+                        x,
+                        SVector::zeros(),
+                        rho,
+                        rho * vol,
+                        Kind::Fluid,
+                        group::FLUID,
+                    );
+                }
+            }
+        }
+    }
+    Ok(Setup {
+        particles,
+        realised,
+        params,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn design(extra: &str) -> Design {
+        let text = format!(
+            r#"
+[tank]
+length = 0.37
+height = 0.14
+width = 0.30
+fill = 0.25
+[excitation]
+acceleration = 1.6
+duration = 1.0
+end_time = 1.0
+[resolution]
+dx = 0.005
+dim = 3
+{extra}
+"#
+        );
+        Design::from_toml(&text, "t.toml").unwrap()
+    }
+
+    #[test]
+    fn no_baffle_tank_counts_match_the_lattice() {
+        let s = generate::<3>(&design("")).unwrap();
+        let (f, w) = (
+            s.particles.count(Kind::Fluid),
+            s.particles.count(Kind::Fixed),
+        );
+        assert_eq!(f, 74 * 60 * 7);
+        assert_eq!(w, 80 * 66 * 34 - 74 * 60 * 28);
+        assert_eq!(s.realised.baffle_volume_m3, 0.0);
+        let s2 = generate::<2>(&design("")).unwrap();
+        assert_eq!(s2.particles.count(Kind::Fluid), 74 * 7);
+    }
+
+    #[test]
+    fn seed_design_is_snapped_and_its_volume_counted() {
+        let d = design(
+            "[baffles]\ncount = 3\nheight = 0.0555\nthickness = 0.00925\nholes = 3\nhole_length = 0.0185\nhole_height = 0.00925\nhole_centre_height = 0.03",
+        );
+        let s = generate::<3>(&d).unwrap();
+        let r = &s.realised;
+        assert_eq!(r.baffle_thickness, 0.01);
+        assert!((r.baffle_height - 0.055).abs() < 1e-12);
+        assert!((r.hole_length - 0.02).abs() < 1e-12);
+        assert!((r.hole_height - 0.01).abs() < 1e-12);
+        let expect = 3.0 * 0.01 * (0.055 * 0.30 - 3.0 * 0.02 * 0.01);
+        assert!((r.baffle_volume_m3 - expect).abs() < 1e-12);
+        // the baffle particles are exactly that volume over dx^3
+        let nb = s
+            .particles
+            .group
+            .iter()
+            .filter(|&&g| g == group::BAFFLE)
+            .count();
+        assert!((nb as f64 * 0.005f64.powi(3) - expect).abs() < 1e-9);
+        // 2D: the slot of equal open area per width (3*0.0185*0.00925/0.3 = 1.7 mm) is below dx
+        let e = generate::<2>(&d).err().unwrap();
+        assert_eq!(e.key, "baffles.hole_height");
+    }
+
+    #[test]
+    fn impossible_geometry_is_refused_with_the_dimension() {
+        let thin = design("[baffles]\ncount = 1\nheight = 0.05\nthickness = 0.004");
+        assert_eq!(generate::<2>(&thin).err().unwrap().key, "baffles.thickness");
+        let crowded = design("[baffles]\ncount = 40\nheight = 0.05\nthickness = 0.01");
+        assert_eq!(generate::<2>(&crowded).err().unwrap().key, "baffles.count");
+        let tiny_hole = design(
+            "[baffles]\ncount = 1\nheight = 0.05\nthickness = 0.01\nholes = 1\nhole_length = 0.002\nhole_height = 0.01\nhole_centre_height = 0.02",
+        );
+        assert_eq!(
+            generate::<3>(&tiny_hole).err().unwrap().key,
+            "baffles.hole_length"
+        );
+    }
+}

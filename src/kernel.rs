@@ -1,0 +1,451 @@
+//! SPH smoothing kernels in 2D and 3D.
+//!
+//! Every kernel is written once as a radial profile `W(r)` with its first and second radial
+//! derivatives; the spatial dimension `D` only enters through the normalisation constant, so the
+//! same code serves 2D and 3D. The smoothing length `h` is the same for every kernel
+//! (`h = h_ratio * dx`, default 1.2 dx); the support radius is `2h` for the compact kernels and
+//! `3h` for the truncated Gaussian.
+//!
+//! | kernel | support | profile | reference |
+//! |---|---|---|---|
+//! | cubic spline (default) | 2h | M4 B-spline | Monaghan & Lattanzio 1985 |
+//! | Wendland C2 | 2h | (1 - q/2)^4 (2q + 1) | Wendland 1995; Dehnen & Aly 2012 |
+//! | Poly6 | R = 2h | (R^2 - r^2)^3 | Müller, Charypar & Gross 2003 |
+//! | Spiky | R = 2h | (R - r)^3 | Müller, Charypar & Gross 2003 (Desbrun & Gascuel 1996) |
+//! | Lucy ("bell") | R = 2h | (1 + 3r/R)(1 - r/R)^3 | Lucy 1977 |
+//! | Gaussian | 3h (truncated) | exp(-q^2), renormalised over the truncated support | Gingold & Monaghan 1977 |
+
+use nalgebra::SVector;
+use serde::{Deserialize, Serialize};
+use std::f64::consts::PI;
+
+/// Which kernel a run uses. Names as written in design and scene files.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum KernelKind {
+    /// Monaghan's cubic B-spline, support 2h (default).
+    #[default]
+    CubicSpline,
+    /// Wendland C2, support 2h.
+    WendlandC2,
+    /// Müller's Poly6, support 2h.
+    Poly6,
+    /// Müller's Spiky, support 2h (non-zero gradient at r = 0).
+    Spiky,
+    /// Lucy's quartic "bell", support 2h.
+    Lucy,
+    /// Gaussian truncated at 3h and renormalised.
+    Gaussian,
+}
+
+impl KernelKind {
+    /// All kernels, for tests and comparisons.
+    pub const ALL: [KernelKind; 6] = [
+        KernelKind::CubicSpline,
+        KernelKind::WendlandC2,
+        KernelKind::Poly6,
+        KernelKind::Spiky,
+        KernelKind::Lucy,
+        KernelKind::Gaussian,
+    ];
+
+    /// Support radius in units of h.
+    pub fn support_factor(self) -> f64 {
+        match self {
+            KernelKind::Gaussian => 3.0,
+            _ => 2.0,
+        }
+    }
+
+    /// The name used in files (`cubic-spline`, `wendland-c2`, ...).
+    pub fn name(self) -> &'static str {
+        match self {
+            KernelKind::CubicSpline => "cubic-spline",
+            KernelKind::WendlandC2 => "wendland-c2",
+            KernelKind::Poly6 => "poly6",
+            KernelKind::Spiky => "spiky",
+            KernelKind::Lucy => "lucy",
+            KernelKind::Gaussian => "gaussian",
+        }
+    }
+}
+
+/// erf(3), used to renormalise the 3D Gaussian over its truncated support (Abramowitz & Stegun
+/// table 7.1 gives erf(3) = 0.999977909503001).
+const ERF_3: f64 = 0.999_977_909_503_001;
+
+/// A kernel of a given kind and smoothing length in `D` dimensions.
+#[derive(Clone, Copy, Debug)]
+pub struct Kernel<const D: usize> {
+    kind: KernelKind,
+    h: f64,
+    support: f64,
+    /// Length scale of the profile: h for cubic/Wendland/Gaussian, R = support for the others.
+    scale: f64,
+    inv_scale: f64,
+    sigma: f64,
+}
+
+impl<const D: usize> Kernel<D> {
+    /// A kernel with smoothing length `h` (m).
+    pub fn new(kind: KernelKind, h: f64) -> Self {
+        assert!(D == 2 || D == 3, "only 2D and 3D kernels exist");
+        let support = kind.support_factor() * h;
+        let d3 = D == 3;
+        let (scale, sigma) = match kind {
+            KernelKind::CubicSpline => (
+                h,
+                if d3 {
+                    1.0 / (PI * h.powi(3))
+                } else {
+                    10.0 / (7.0 * PI * h * h)
+                },
+            ),
+            KernelKind::WendlandC2 => (
+                h,
+                if d3 {
+                    21.0 / (16.0 * PI * h.powi(3))
+                } else {
+                    7.0 / (4.0 * PI * h * h)
+                },
+            ),
+            KernelKind::Poly6 => {
+                let r = support;
+                (
+                    r,
+                    if d3 {
+                        315.0 / (64.0 * PI * r.powi(9))
+                    } else {
+                        4.0 / (PI * r.powi(8))
+                    },
+                )
+            }
+            KernelKind::Spiky => {
+                let r = support;
+                (
+                    r,
+                    if d3 {
+                        15.0 / (PI * r.powi(6))
+                    } else {
+                        10.0 / (PI * r.powi(5))
+                    },
+                )
+            }
+            KernelKind::Lucy => {
+                let r = support;
+                (
+                    r,
+                    if d3 {
+                        105.0 / (16.0 * PI * r.powi(3))
+                    } else {
+                        5.0 / (PI * r * r)
+                    },
+                )
+            }
+            KernelKind::Gaussian => {
+                let e9 = (-9.0f64).exp();
+                // integral of exp(-q^2) over the truncated ball, divided by pi^(D/2)
+                let truncated = if d3 {
+                    ERF_3 - 6.0 / PI.sqrt() * e9
+                } else {
+                    1.0 - e9
+                };
+                let base = if d3 {
+                    1.0 / (PI.powf(1.5) * h.powi(3))
+                } else {
+                    1.0 / (PI * h * h)
+                };
+                (h, base / truncated)
+            }
+        };
+        // Poly6 and Spiky constants above are the usual ones written for support R; Poly6's
+        // polynomial is in r^2 - so its constant carries R^9 (3D) / R^8 (2D).
+        Kernel {
+            kind,
+            h,
+            support,
+            scale,
+            inv_scale: 1.0 / scale,
+            sigma,
+        }
+    }
+
+    /// The kernel kind.
+    pub fn kind(&self) -> KernelKind {
+        self.kind
+    }
+    /// Smoothing length h (m).
+    pub fn h(&self) -> f64 {
+        self.h
+    }
+    /// Support radius (m): the kernel and its derivatives vanish for r >= support.
+    pub fn support(&self) -> f64 {
+        self.support
+    }
+
+    /// Profile f(s), f'(s), f''(s) with s = r / scale (dimensionless), for s inside the support.
+    #[inline(always)]
+    fn profile(&self, s: f64) -> (f64, f64, f64) {
+        match self.kind {
+            KernelKind::CubicSpline => {
+                if s < 1.0 {
+                    (
+                        1.0 - 1.5 * s * s + 0.75 * s * s * s,
+                        -3.0 * s + 2.25 * s * s,
+                        -3.0 + 4.5 * s,
+                    )
+                } else {
+                    let t = 2.0 - s;
+                    (0.25 * t * t * t, -0.75 * t * t, 1.5 * t)
+                }
+            }
+            KernelKind::WendlandC2 => {
+                let t = 1.0 - 0.5 * s;
+                let t2 = t * t;
+                (
+                    t2 * t2 * (2.0 * s + 1.0),
+                    -5.0 * s * t2 * t,
+                    t2 * (10.0 * s - 5.0),
+                )
+            }
+            KernelKind::Poly6 => {
+                // in units of R: (1 - s^2)^3; sigma carries R^6 / R^9 etc.
+                let t = 1.0 - s * s;
+                (t * t * t, -6.0 * s * t * t, t * (30.0 * s * s - 6.0))
+            }
+            KernelKind::Spiky => {
+                let t = 1.0 - s;
+                (t * t * t, -3.0 * t * t, 6.0 * t)
+            }
+            KernelKind::Lucy => {
+                let t = 1.0 - s;
+                (
+                    (1.0 + 3.0 * s) * t * t * t,
+                    -12.0 * s * t * t,
+                    t * (36.0 * s - 12.0),
+                )
+            }
+            KernelKind::Gaussian => {
+                let e = (-s * s).exp();
+                (e, -2.0 * s * e, (4.0 * s * s - 2.0) * e)
+            }
+        }
+    }
+
+    /// Amplitude that turns the dimensionless profile into W: sigma times the power of the scale
+    /// the constants above leave out (Poly6 and Spiky constants are quoted for dimensional
+    /// polynomials (R^2 - r^2)^3 and (R - r)^3).
+    #[inline(always)]
+    fn amplitude(&self) -> f64 {
+        match self.kind {
+            KernelKind::Poly6 => self.sigma * self.scale.powi(6),
+            KernelKind::Spiky => self.sigma * self.scale.powi(3),
+            _ => self.sigma,
+        }
+    }
+
+    /// W(r) (1/m^D).
+    #[inline(always)]
+    pub fn w(&self, r: f64) -> f64 {
+        if r >= self.support {
+            return 0.0;
+        }
+        self.amplitude() * self.profile(r * self.inv_scale).0
+    }
+
+    /// dW/dr (1/m^(D+1)).
+    #[inline(always)]
+    pub fn dw_dr(&self, r: f64) -> f64 {
+        if r >= self.support {
+            return 0.0;
+        }
+        self.amplitude() * self.profile(r * self.inv_scale).1 * self.inv_scale
+    }
+
+    /// d^2W/dr^2 (1/m^(D+2)).
+    #[inline(always)]
+    pub fn d2w_dr2(&self, r: f64) -> f64 {
+        if r >= self.support {
+            return 0.0;
+        }
+        self.amplitude() * self.profile(r * self.inv_scale).2 * self.inv_scale * self.inv_scale
+    }
+
+    /// Gradient of W with respect to x_i for r_ij = x_i - x_j: dW/dr * r_ij / r.
+    /// Zero at r = 0, where the direction is undefined.
+    #[inline(always)]
+    pub fn grad(&self, rij: &SVector<f64, D>, r: f64) -> SVector<f64, D> {
+        if r <= 1e-12 * self.h || r >= self.support {
+            return SVector::zeros();
+        }
+        rij * (self.dw_dr(r) / r)
+    }
+
+    /// Laplacian of W: W'' + (D - 1) W'/r (for r > 0).
+    #[inline]
+    pub fn laplacian(&self, r: f64) -> f64 {
+        if r >= self.support {
+            return 0.0;
+        }
+        let rr = r.max(1e-9 * self.h);
+        self.d2w_dr2(rr) + (D as f64 - 1.0) * self.dw_dr(rr) / rr
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Integrate g(r) over the D-ball of radius `support` with a midpoint rule on a Cartesian
+    /// lattice of `n` cells per support radius (a "fine quadrature").
+    fn lattice_integral<const D: usize>(
+        support: f64,
+        n: usize,
+        g: impl Fn(&SVector<f64, D>) -> SVector<f64, 4>,
+    ) -> SVector<f64, 4> {
+        let d = support / n as f64;
+        let m = n as i64;
+        let mut sum = SVector::<f64, 4>::zeros();
+        let vol = d.powi(D as i32);
+        let mut idx = [-m; 3];
+        loop {
+            let mut x = SVector::<f64, D>::zeros();
+            for k in 0..D {
+                x[k] = (idx[k] as f64 + 0.5) * d;
+            }
+            sum += g(&x) * vol;
+            // advance the D-digit counter
+            let mut k = 0;
+            loop {
+                idx[k] += 1;
+                if idx[k] < m {
+                    break;
+                }
+                idx[k] = -m;
+                k += 1;
+                if k == D {
+                    return sum;
+                }
+            }
+        }
+    }
+
+    fn check_kernel<const D: usize>(kind: KernelKind, n: usize) {
+        let h = 0.01;
+        let k = Kernel::<D>::new(kind, h);
+        let s = k.support();
+        let res = lattice_integral::<D>(s, n, |x| {
+            let r = x.norm();
+            let g = k.grad(x, r);
+            let mut out = SVector::<f64, 4>::zeros();
+            out[0] = k.w(r);
+            out[1] = g[0];
+            out[2] = g[D - 1];
+            out[3] = k.laplacian(r);
+            out
+        });
+        assert!(
+            (res[0] - 1.0).abs() < 1e-3,
+            "{kind:?} {D}D integrates to {} (error {:e})",
+            res[0],
+            res[0] - 1.0
+        );
+        // the gradient of W integrates to zero (odd function); scale by 1/h for a relative measure
+        assert!(
+            res[1].abs() * h < 1e-9 && res[2].abs() * h < 1e-9,
+            "{kind:?} {D}D gradient integrates to {:e}, {:e}",
+            res[1],
+            res[2]
+        );
+        // the Laplacian integrates to the flux of grad W through the support sphere: zero where
+        // W'(support) = 0 (all compact kernels); for the truncated Gaussian it is the tiny flux
+        // -|S| W'(3h), so compare with that.
+        let area = if D == 3 {
+            4.0 * PI * s * s
+        } else {
+            2.0 * PI * s
+        };
+        let flux = area * k.amplitude() * k.profile(s / k.scale).1 / k.scale;
+        assert!(
+            (res[3] - flux).abs() * h * h < 2e-2,
+            "{kind:?} {D}D Laplacian integrates to {} (expected flux {})",
+            res[3],
+            flux
+        );
+    }
+
+    #[test]
+    fn kernels_integrate_to_one_2d() {
+        for kind in KernelKind::ALL {
+            check_kernel::<2>(kind, 400);
+        }
+    }
+
+    #[test]
+    fn kernels_integrate_to_one_3d() {
+        for kind in KernelKind::ALL {
+            check_kernel::<3>(kind, 90);
+        }
+    }
+
+    fn check_derivatives<const D: usize>(kind: KernelKind) {
+        let h = 0.02;
+        let k = Kernel::<D>::new(kind, h);
+        let eps = 1e-7 * h;
+        let mut rr = 0.05 * h;
+        while rr < k.support() - 2.0 * eps {
+            let fd1 = (k.w(rr + eps) - k.w(rr - eps)) / (2.0 * eps);
+            let scale1 = k.dw_dr(0.5 * h).abs().max(k.dw_dr(0.05 * h).abs()).max(1.0);
+            assert!(
+                (fd1 - k.dw_dr(rr)).abs() < 1e-5 * scale1,
+                "{kind:?} {D}D dW/dr at r={rr}: analytic {} vs finite difference {}",
+                k.dw_dr(rr),
+                fd1
+            );
+            let fd2 = (k.dw_dr(rr + eps) - k.dw_dr(rr - eps)) / (2.0 * eps);
+            let scale2 = k
+                .d2w_dr2(0.05 * h)
+                .abs()
+                .max(k.d2w_dr2(1.5 * h).abs())
+                .max(1.0);
+            // the cubic spline's second derivative jumps at q = 1; skip the kink
+            if (rr - h).abs() > 2.0 * eps {
+                assert!(
+                    (fd2 - k.d2w_dr2(rr)).abs() < 1e-4 * scale2,
+                    "{kind:?} {D}D d2W/dr2 at r={rr}: analytic {} vs finite difference {}",
+                    k.d2w_dr2(rr),
+                    fd2
+                );
+            }
+            // gradient vector = finite difference of W along each axis at an off-axis point
+            let mut x = SVector::<f64, D>::zeros();
+            x[0] = 0.6 * rr;
+            x[D - 1] = 0.8 * rr;
+            let g = k.grad(&x, x.norm());
+            for a in 0..D {
+                let mut xp = x;
+                xp[a] += eps;
+                let mut xm = x;
+                xm[a] -= eps;
+                let fd = (k.w(xp.norm()) - k.w(xm.norm())) / (2.0 * eps);
+                assert!(
+                    (fd - g[a]).abs() < 1e-5 * scale1,
+                    "{kind:?} {D}D grad[{a}] at r={rr}: {} vs {}",
+                    g[a],
+                    fd
+                );
+            }
+            rr += 0.037 * h;
+        }
+        assert_eq!(k.w(k.support()), 0.0);
+        assert_eq!(k.w(k.support() * 1.001), 0.0);
+    }
+
+    #[test]
+    fn kernel_derivatives_match_finite_differences() {
+        for kind in KernelKind::ALL {
+            check_derivatives::<2>(kind);
+            check_derivatives::<3>(kind);
+        }
+    }
+}

@@ -1,0 +1,3 @@
+fn main() {
+    std::process::exit(sloshing_opt::cli::main());
+}

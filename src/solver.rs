@@ -1,0 +1,846 @@
+//! The weakly-compressible SPH time integrator.
+//!
+//! One step (kick-drift-kick leapfrog, one force evaluation per step):
+//! 1. kick: v_{n+1/2} = v_n + dt/2 a_n, rho_{n+1/2} = rho_n + dt/2 D_n (rate density);
+//! 2. drift: x_{n+1} = x_n + dt v_{n+1/2}; reflective walls and symmetry planes reflect;
+//! 3. sort the particles by cell and rebuild the grid;
+//! 4. predict v* = v_{n+1/2} + dt/2 a_n, rho* = rho_{n+1/2} + dt/2 D_n (or the summation density);
+//! 5. forces: a_{n+1}, D_{n+1} from (x_{n+1}, v*, rho*);
+//! 6. kick: v_{n+1} = v_{n+1/2} + dt/2 a_{n+1}, rho_{n+1} = rho_{n+1/2} + dt/2 D_{n+1};
+//!    diagnostics (non-finite values, particles outside the domain, density band) and the next
+//!    time step dt = C min(h/(c0 + v_max), sqrt(h/|a|_max), h^2/nu).
+
+use crate::equations::{self, Tait};
+use crate::kernel::{Kernel, KernelKind};
+use crate::neighborhood_search::CellGrid;
+use crate::particles::{apply_perm, Kind, Particles};
+use nalgebra::SVector;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+/// How density is obtained.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum DensityMethod {
+    /// rho_i = sum_j m_j W_ij (optionally Shepard-normalised).
+    Summation,
+    /// Continuity equation d rho_i/dt = sum_j m_j v_ij . grad W_ij (default).
+    #[default]
+    Rate,
+}
+
+impl DensityMethod {
+    /// Name as written in files.
+    pub fn name(self) -> &'static str {
+        match self {
+            DensityMethod::Summation => "summation",
+            DensityMethod::Rate => "rate",
+        }
+    }
+}
+
+/// A plane through `point` with unit `normal` pointing into the liquid.
+#[derive(Clone, Copy, Debug)]
+pub struct Plane<const D: usize> {
+    /// a point of the plane (m)
+    pub point: SVector<f64, D>,
+    /// unit normal, pointing into the liquid
+    pub normal: SVector<f64, D>,
+}
+
+impl<const D: usize> Plane<D> {
+    /// Signed distance of x from the plane (positive on the liquid side).
+    #[inline(always)]
+    pub fn distance(&self, x: &SVector<f64, D>) -> f64 {
+        (x - self.point).dot(&self.normal)
+    }
+    /// Mirror image of a point.
+    #[inline(always)]
+    pub fn mirror_point(&self, x: &SVector<f64, D>) -> SVector<f64, D> {
+        x - self.normal * (2.0 * self.distance(x))
+    }
+    /// Mirror image of a direction (velocity, separation).
+    #[inline(always)]
+    pub fn mirror_vector(&self, v: &SVector<f64, D>) -> SVector<f64, D> {
+        v - self.normal * (2.0 * v.dot(&self.normal))
+    }
+}
+
+/// A reflective wall: a particle that crosses the plane is put back at its mirror position and
+/// its normal velocity is reversed and reduced by the factor (1 - damping).
+#[derive(Clone, Copy, Debug)]
+pub struct Wall<const D: usize> {
+    /// the plane (normal into the liquid)
+    pub plane: Plane<D>,
+    /// fraction of the normal velocity lost at each reflection (the seed used 0.1)
+    pub damping: f64,
+}
+
+/// Monaghan (1994) repulsive-particle parameters.
+#[derive(Clone, Copy, Debug)]
+pub struct Repulsion {
+    /// range r0 (m), normally the particle spacing
+    pub r0: f64,
+    /// strength D (m^2/s^2), of the order of the largest speed squared (Monaghan: 5 g H)
+    pub d: f64,
+    /// exponents p1 > p2 (Monaghan: 12 and 4)
+    pub p1: i32,
+    /// see p1
+    pub p2: i32,
+}
+
+/// The felt body acceleration in the tank frame: gravity -g along the vertical (last) axis plus
+/// the felt lateral acceleration +a along x while the tank is accelerated in -x.
+#[derive(Clone, Copy, Debug)]
+pub struct BodyForce {
+    /// gravity g (m/s^2), acting along -z (the last axis)
+    pub gravity: f64,
+    /// felt lateral acceleration a (m/s^2) along +x
+    pub accel: f64,
+    /// the lateral acceleration acts for 0 <= t < duration (s)
+    pub duration: f64,
+    /// it ramps up smoothly as (1 - cos(pi t / ramp))/2 over the first `ramp` seconds (0: a step)
+    pub ramp: f64,
+}
+
+impl BodyForce {
+    /// Lateral acceleration felt at time t (m/s^2).
+    pub fn lateral(&self, t: f64) -> f64 {
+        if t < 0.0 || t >= self.duration {
+            return 0.0;
+        }
+        if self.ramp > 0.0 && t < self.ramp {
+            self.accel * 0.5 * (1.0 - (std::f64::consts::PI * t / self.ramp).cos())
+        } else {
+            self.accel
+        }
+    }
+    /// Acceleration vector at time t.
+    pub fn vector<const D: usize>(&self, t: f64) -> SVector<f64, D> {
+        let mut g = SVector::<f64, D>::zeros();
+        g[0] = self.lateral(t);
+        g[D - 1] -= self.gravity;
+        g
+    }
+}
+
+/// The box a fluid particle must stay in, with a tolerance.
+#[derive(Clone, Copy, Debug)]
+pub struct Domain<const D: usize> {
+    /// lower corner (m)
+    pub lo: SVector<f64, D>,
+    /// upper corner (m)
+    pub hi: SVector<f64, D>,
+    /// how far outside a particle may be before the run is stopped (m)
+    pub tolerance: f64,
+}
+
+/// Every resolved number the integrator needs. Files are turned into this by `design` and
+/// `scene`; tests build it directly.
+#[derive(Clone, Debug)]
+pub struct SimParams<const D: usize> {
+    /// kernel kind
+    pub kernel: KernelKind,
+    /// smoothing length h (m)
+    pub h: f64,
+    /// particle spacing dx (m)
+    pub dx: f64,
+    /// equation of state
+    pub eos: Tait,
+    /// density approach
+    pub density: DensityMethod,
+    /// Shepard normalisation of the summation density
+    pub shepard: bool,
+    /// delta-SPH coefficient (rate density only; 0 disables)
+    pub delta: f64,
+    /// Monaghan artificial viscosity alpha (0 disables)
+    pub alpha: f64,
+    /// dynamic viscosity mu (Pa s) for the Morris operator (0 disables)
+    pub mu: f64,
+    /// Courant number C of the time step
+    pub cfl: f64,
+    /// body force
+    pub body: BodyForce,
+    /// velocity relaxation rate (1/s) applied while t < damping_until (0 disables); a numerical
+    /// device to reach a steady state, never used in a transient result
+    pub damping_rate: f64,
+    /// see damping_rate (s)
+    pub damping_until: f64,
+    /// reflective walls
+    pub walls: Vec<Wall<D>>,
+    /// symmetry planes
+    pub symmetry: Vec<Plane<D>>,
+    /// repulsive-particle parameters (used only if repulsive particles exist)
+    pub repulsion: Repulsion,
+    /// domain check for fluid particles
+    pub domain: Option<Domain<D>>,
+    /// allowed band of fluid density, as fractions of rho0
+    pub density_band: [f64; 2],
+    /// the run stops when dt falls below this (s)
+    pub dt_floor: f64,
+}
+
+/// A diagnosed instability: what went wrong, where and when.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("unstable at t={time:.6} s (step {step}): {quantity}{}: {detail}", particle.map(|p| format!(" of particle {p}")).unwrap_or_default())]
+pub struct Instability {
+    /// simulated time (s)
+    pub time: f64,
+    /// step number
+    pub step: u64,
+    /// the particle's creation index, when one particle is to blame
+    pub particle: Option<u32>,
+    /// the quantity that failed (density, position, velocity, dt, ...)
+    pub quantity: String,
+    /// values and limits
+    pub detail: String,
+}
+
+/// Per-step diagnostics reduced over particles.
+#[derive(Clone, Copy, Debug, Default)]
+struct StepStats {
+    vmax: f64,
+    amax: f64,
+    /// (particle id, code, value) of the first failure, smallest id wins
+    fail: Option<(u32, u8, f64)>,
+}
+
+const FAIL_NONFINITE: u8 = 1;
+const FAIL_DOMAIN: u8 = 2;
+const FAIL_DENSITY: u8 = 3;
+
+impl StepStats {
+    fn merge(a: StepStats, b: StepStats) -> StepStats {
+        let fail = match (a.fail, b.fail) {
+            (Some(x), Some(y)) => Some(if x.0 <= y.0 { x } else { y }),
+            (x, None) => x,
+            (None, y) => y,
+        };
+        StepStats {
+            vmax: a.vmax.max(b.vmax),
+            amax: a.amax.max(b.amax),
+            fail,
+        }
+    }
+}
+
+/// A running simulation.
+pub struct Simulation<const D: usize> {
+    /// resolved parameters
+    pub params: SimParams<D>,
+    /// the kernel
+    pub kernel: Kernel<D>,
+    /// the particles (sorted by cell after every step)
+    pub particles: Particles<D>,
+    /// the neighbour grid, valid for the current positions
+    pub grid: CellGrid<D>,
+    /// simulated time (s)
+    pub time: f64,
+    /// steps taken
+    pub steps: u64,
+    /// the time step the next step will take (s)
+    pub dt: f64,
+    /// largest fluid speed after the last step (m/s)
+    pub v_max: f64,
+    /// largest fluid acceleration after the last step (m/s^2)
+    pub a_max: f64,
+    acc: Vec<SVector<f64, D>>,
+    drho: Vec<f64>,
+    vel_pred: Vec<SVector<f64, D>>,
+    rho_pred: Vec<f64>,
+    p_over_rho2: Vec<f64>,
+    scratch_v: Vec<SVector<f64, D>>,
+    scratch_f: Vec<f64>,
+    scratch_k: Vec<Kind>,
+    scratch_u8: Vec<u8>,
+    scratch_u32: Vec<u32>,
+}
+
+impl<const D: usize> Simulation<D> {
+    /// Set up a simulation and evaluate the forces at t = 0.
+    pub fn new(params: SimParams<D>, particles: Particles<D>) -> Result<Self, Instability> {
+        let kernel = Kernel::<D>::new(params.kernel, params.h);
+        let n = particles.len();
+        let mut sim = Simulation {
+            grid: CellGrid::new(kernel.support()),
+            kernel,
+            particles,
+            time: 0.0,
+            steps: 0,
+            dt: 0.0,
+            v_max: 0.0,
+            a_max: 0.0,
+            acc: vec![SVector::zeros(); n],
+            drho: vec![0.0; n],
+            vel_pred: vec![SVector::zeros(); n],
+            rho_pred: vec![0.0; n],
+            p_over_rho2: vec![0.0; n],
+            scratch_v: Vec::with_capacity(n),
+            scratch_f: Vec::with_capacity(n),
+            scratch_k: Vec::with_capacity(n),
+            scratch_u8: Vec::with_capacity(n),
+            scratch_u32: Vec::with_capacity(n),
+            params,
+        };
+        sim.sort()?;
+        sim.predict(0.0);
+        if sim.params.density == DensityMethod::Summation {
+            sim.summation_density();
+        }
+        sim.compute_forces();
+        let stats = sim.finish_kick(0.0);
+        sim.apply_stats(stats)?;
+        Ok(sim)
+    }
+
+    /// Number of particles of each kind: (fluid, fixed, repulsive).
+    pub fn counts(&self) -> (usize, usize, usize) {
+        let p = &self.particles;
+        (
+            p.count(Kind::Fluid),
+            p.count(Kind::Fixed),
+            p.count(Kind::Repulsive),
+        )
+    }
+
+    /// Advance one time step.
+    pub fn step(&mut self) -> Result<(), Instability> {
+        let dt = self.dt;
+        let rate = self.params.density == DensityMethod::Rate;
+        {
+            let p = &mut self.particles;
+            let acc = &self.acc;
+            let drho = &self.drho;
+            let walls = &self.params.walls;
+            let sym = &self.params.symmetry;
+            p.pos
+                .par_iter_mut()
+                .zip(p.vel.par_iter_mut())
+                .zip(p.rho.par_iter_mut())
+                .zip(p.kind.par_iter())
+                .enumerate()
+                .with_min_len(512)
+                .for_each(|(i, (((x, v), rho), kind))| match kind {
+                    Kind::Fluid => {
+                        *v += acc[i] * (0.5 * dt);
+                        *x += *v * dt;
+                        if rate {
+                            *rho += 0.5 * dt * drho[i];
+                        }
+                        for w in walls {
+                            let d = w.plane.distance(x);
+                            if d < 0.0 {
+                                *x -= w.plane.normal * (2.0 * d);
+                                let vn = v.dot(&w.plane.normal);
+                                if vn < 0.0 {
+                                    *v -= w.plane.normal * ((2.0 - w.damping) * vn);
+                                }
+                            }
+                        }
+                        for s in sym {
+                            let d = s.distance(x);
+                            if d < 0.0 {
+                                *x -= s.normal * (2.0 * d);
+                                let vn = v.dot(&s.normal);
+                                if vn < 0.0 {
+                                    *v -= s.normal * (2.0 * vn);
+                                }
+                            }
+                        }
+                    }
+                    Kind::Fixed => {
+                        if rate {
+                            *rho += 0.5 * dt * drho[i];
+                        }
+                    }
+                    Kind::Repulsive => {}
+                });
+        }
+        self.time += dt;
+        self.steps += 1;
+        self.sort()?;
+        self.predict(dt);
+        if !rate {
+            self.summation_density();
+        }
+        self.compute_forces();
+        let stats = self.finish_kick(dt);
+        self.apply_stats(stats)
+    }
+
+    /// Run until `t_end`, calling `observe` after every step. Stops at the first instability.
+    pub fn run_until(
+        &mut self,
+        t_end: f64,
+        mut observe: impl FnMut(&Simulation<D>),
+    ) -> Result<(), Instability> {
+        while self.time < t_end - 1e-12 {
+            // land exactly on t_end
+            if self.time + self.dt > t_end {
+                self.dt = (t_end - self.time).max(1e-15);
+            }
+            self.step()?;
+            observe(self);
+        }
+        Ok(())
+    }
+
+    fn sort(&mut self) -> Result<(), Instability> {
+        if let Err(e) = self.grid.build(&self.particles.pos) {
+            return Err(Instability {
+                time: self.time,
+                step: self.steps,
+                particle: None,
+                quantity: "position".into(),
+                detail: format!(
+                    "particles spread over {:.3e} neighbour cells (bounding box {:?} .. {:?} m): a particle ran away",
+                    e.cells, e.min, e.max
+                ),
+            });
+        }
+        let perm = self.grid.perm();
+        let p = &mut self.particles;
+        apply_perm(&mut p.pos, perm, &mut self.scratch_v);
+        apply_perm(&mut p.vel, perm, &mut self.scratch_v);
+        apply_perm(&mut self.acc, perm, &mut self.scratch_v);
+        apply_perm(&mut p.rho, perm, &mut self.scratch_f);
+        apply_perm(&mut p.mass, perm, &mut self.scratch_f);
+        apply_perm(&mut self.drho, perm, &mut self.scratch_f);
+        apply_perm(&mut p.kind, perm, &mut self.scratch_k);
+        apply_perm(&mut p.group, perm, &mut self.scratch_u8);
+        apply_perm(&mut p.id, perm, &mut self.scratch_u32);
+        Ok(())
+    }
+
+    /// Predicted velocity and density at the end of the step, and p/rho^2.
+    fn predict(&mut self, dt: f64) {
+        let rate = self.params.density == DensityMethod::Rate;
+        let eos = self.params.eos;
+        let p = &self.particles;
+        let acc = &self.acc;
+        let drho = &self.drho;
+        self.vel_pred
+            .par_iter_mut()
+            .zip(self.rho_pred.par_iter_mut())
+            .zip(self.p_over_rho2.par_iter_mut())
+            .enumerate()
+            .with_min_len(512)
+            .for_each(|(i, ((vp, rp), pr))| {
+                let kind = p.kind[i];
+                *vp = if kind == Kind::Fluid {
+                    p.vel[i] + acc[i] * (0.5 * dt)
+                } else {
+                    SVector::zeros()
+                };
+                let mut r = if rate {
+                    p.rho[i] + 0.5 * dt * drho[i]
+                } else {
+                    p.rho[i]
+                };
+                if kind == Kind::Fixed {
+                    r = r.max(eos.rho0);
+                }
+                *rp = r;
+                *pr = eos.pressure(r) / (r * r);
+            });
+    }
+
+    /// Summation density rho_i = sum_j m_j W_ij (over fluid and fixed boundary particles), with
+    /// optional Shepard normalisation by sum_j (m_j/rho_j) W_ij. Writes rho_pred and p/rho^2.
+    fn summation_density(&mut self) {
+        let eos = self.params.eos;
+        let shepard = self.params.shepard;
+        let kernel = self.kernel;
+        let support = kernel.support();
+        let p = &self.particles;
+        let grid = &self.grid;
+        let sym = &self.params.symmetry;
+        self.rho_pred
+            .par_iter_mut()
+            .zip(self.p_over_rho2.par_iter_mut())
+            .enumerate()
+            .with_min_len(256)
+            .for_each(|(i, (rp, pr))| {
+                if p.kind[i] == Kind::Repulsive {
+                    *rp = eos.rho0;
+                    *pr = 0.0;
+                    return;
+                }
+                let xi = p.pos[i];
+                let mut sum = 0.0;
+                let mut norm = 0.0;
+                let mut add = |j: usize, r2: f64| {
+                    if p.kind[j] == Kind::Repulsive {
+                        return;
+                    }
+                    let w = kernel.w(r2.sqrt());
+                    sum += p.mass[j] * w;
+                    norm += p.mass[j] / p.rho[j] * w;
+                };
+                grid.for_each_neighbor(&p.pos, &xi, support, |j, _, r2| add(j, r2));
+                for s in sym {
+                    if s.distance(&xi) < support {
+                        let xm = s.mirror_point(&xi);
+                        grid.for_each_neighbor(&p.pos, &xm, support, |j, _, r2| add(j, r2));
+                    }
+                }
+                let mut r = if shepard && norm > 0.0 {
+                    sum / norm
+                } else {
+                    sum
+                };
+                if p.kind[i] == Kind::Fixed {
+                    r = r.max(eos.rho0);
+                }
+                *rp = r;
+                *pr = eos.pressure(r) / (r * r);
+            });
+    }
+
+    /// Accelerations and density rates from the predicted state.
+    fn compute_forces(&mut self) {
+        let prm = &self.params;
+        let kernel = self.kernel;
+        let support = kernel.support();
+        let h = kernel.h();
+        let eta2 = 0.01 * h * h;
+        let rate = prm.density == DensityMethod::Rate;
+        let delta_h_c0 = if rate {
+            prm.delta * h * prm.eos.c0
+        } else {
+            0.0
+        };
+        let alpha_c0_h = prm.alpha * prm.eos.c0 * h;
+        let mu_sum = 2.0 * prm.mu;
+        let rep = prm.repulsion;
+        let body = prm.body.vector::<D>(self.time);
+        let relax = if self.time < prm.damping_until {
+            prm.damping_rate
+        } else {
+            0.0
+        };
+        let p = &self.particles;
+        let grid = &self.grid;
+        let vel = &self.vel_pred;
+        let rho = &self.rho_pred;
+        let pr2 = &self.p_over_rho2;
+        let sym = &prm.symmetry;
+        self.acc
+            .par_iter_mut()
+            .zip(self.drho.par_iter_mut())
+            .enumerate()
+            .with_min_len(128)
+            .for_each(|(i, (acc_i, drho_i))| {
+                let kind_i = p.kind[i];
+                if kind_i == Kind::Repulsive {
+                    *acc_i = SVector::zeros();
+                    *drho_i = 0.0;
+                    return;
+                }
+                let xi = p.pos[i];
+                let vi = vel[i];
+                let rho_i = rho[i];
+                let pr2_i = pr2[i];
+                let fluid_i = kind_i == Kind::Fluid;
+                let mut a = SVector::<f64, D>::zeros();
+                let mut d = 0.0;
+                let mut interact =
+                    |j: usize, rij: SVector<f64, D>, r2: f64, vj: SVector<f64, D>| {
+                        let kind_j = p.kind[j];
+                        if kind_j == Kind::Repulsive {
+                            if fluid_i {
+                                a += equations::repulsive_force(
+                                    rep.d, rep.r0, rep.p1, rep.p2, &rij, r2,
+                                );
+                            }
+                            return;
+                        }
+                        if !fluid_i && kind_j != Kind::Fluid {
+                            return; // wall-wall pairs do nothing
+                        }
+                        if r2 == 0.0 {
+                            return;
+                        }
+                        let r = r2.sqrt();
+                        let gw = rij * (kernel.dw_dr(r) / r);
+                        let m_j = p.mass[j];
+                        let vij = vi - vj;
+                        if rate {
+                            d += equations::continuity(m_j, &vij, &gw);
+                        }
+                        if !fluid_i {
+                            return;
+                        }
+                        let rho_j = rho[j];
+                        if delta_h_c0 > 0.0 && kind_j == Kind::Fluid {
+                            d += equations::density_diffusion(
+                                delta_h_c0, rho_i, rho_j, m_j, &rij, r2, eta2, &gw,
+                            );
+                        }
+                        let mut f = equations::pressure_factor(m_j, pr2_i, pr2[j]);
+                        if alpha_c0_h > 0.0 {
+                            f += equations::artificial_viscosity_factor(
+                                m_j,
+                                alpha_c0_h,
+                                0.5 * (rho_i + rho_j),
+                                &vij,
+                                &rij,
+                                r2,
+                                eta2,
+                            );
+                        }
+                        a += gw * f;
+                        if mu_sum > 0.0 {
+                            a += vij
+                                * equations::morris_viscosity_factor(
+                                    m_j, mu_sum, rho_i, rho_j, &rij, r2, eta2, &gw,
+                                );
+                        }
+                    };
+                grid.for_each_neighbor(&p.pos, &xi, support, |j, rij, r2| {
+                    interact(j, rij, r2, vel[j])
+                });
+                for s in sym {
+                    if s.distance(&xi) < support {
+                        let xm = s.mirror_point(&xi);
+                        grid.for_each_neighbor(&p.pos, &xm, support, |j, dm, r2| {
+                            interact(j, s.mirror_vector(&dm), r2, s.mirror_vector(&vel[j]))
+                        });
+                    }
+                }
+                if fluid_i {
+                    a += body;
+                    if relax > 0.0 {
+                        a -= vi * relax;
+                    }
+                    *acc_i = a;
+                } else {
+                    *acc_i = SVector::zeros();
+                }
+                *drho_i = d;
+            });
+    }
+
+    /// Second half kick and diagnostics.
+    fn finish_kick(&mut self, dt: f64) -> StepStats {
+        let rate = self.params.density == DensityMethod::Rate;
+        let rho0 = self.params.eos.rho0;
+        let band = [
+            self.params.density_band[0] * rho0,
+            self.params.density_band[1] * rho0,
+        ];
+        let domain = self.params.domain;
+        let acc = &self.acc;
+        let drho = &self.drho;
+        let rho_pred = &self.rho_pred;
+        let p = &mut self.particles;
+        let kinds = &p.kind;
+        let ids = &p.id;
+        let pos = &p.pos;
+        p.vel
+            .par_iter_mut()
+            .zip(p.rho.par_iter_mut())
+            .enumerate()
+            .with_min_len(512)
+            .fold(StepStats::default, |mut st, (i, (v, rho))| {
+                let kind = kinds[i];
+                if rate {
+                    *rho += 0.5 * dt * drho[i];
+                    if kind == Kind::Fixed {
+                        *rho = rho.max(rho0);
+                    }
+                } else {
+                    *rho = rho_pred[i];
+                }
+                if kind != Kind::Fluid {
+                    if !rho.is_finite() && st.fail.is_none() {
+                        st.fail = Some((ids[i], FAIL_NONFINITE, *rho));
+                    }
+                    return st;
+                }
+                *v += acc[i] * (0.5 * dt);
+                let vn = v.norm();
+                let an = acc[i].norm();
+                let x = &pos[i];
+                let fail = if !(vn.is_finite()
+                    && an.is_finite()
+                    && rho.is_finite()
+                    && x.iter().all(|c| c.is_finite()))
+                {
+                    Some((ids[i], FAIL_NONFINITE, f64::NAN))
+                } else if let Some(dom) = domain {
+                    let mut out = None;
+                    for a in 0..D {
+                        let excess = (dom.lo[a] - x[a]).max(x[a] - dom.hi[a]);
+                        if excess > dom.tolerance {
+                            out = Some((ids[i], FAIL_DOMAIN, excess));
+                            break;
+                        }
+                    }
+                    out
+                } else {
+                    None
+                };
+                let fail = fail.or_else(|| {
+                    if *rho < band[0] || *rho > band[1] {
+                        Some((ids[i], FAIL_DENSITY, *rho))
+                    } else {
+                        None
+                    }
+                });
+                if let Some(f) = fail {
+                    if st.fail.is_none_or(|g| f.0 < g.0) {
+                        st.fail = Some(f);
+                    }
+                }
+                st.vmax = st.vmax.max(vn);
+                st.amax = st.amax.max(an);
+                st
+            })
+            .reduce(StepStats::default, StepStats::merge)
+    }
+
+    fn apply_stats(&mut self, st: StepStats) -> Result<(), Instability> {
+        self.v_max = st.vmax;
+        self.a_max = st.amax;
+        if let Some((id, code, value)) = st.fail {
+            let k = self.particles.id.iter().position(|&x| x == id).unwrap_or(0);
+            let x = self.particles.pos[k];
+            let v = self.particles.vel[k];
+            let rho = self.particles.rho[k];
+            let (quantity, detail) = match code {
+                FAIL_NONFINITE => (
+                    "non-finite value",
+                    format!("position {:?} m, velocity {:?} m/s, density {rho} kg/m^3", x.as_slice(), v.as_slice()),
+                ),
+                FAIL_DOMAIN => (
+                    "position",
+                    format!(
+                        "particle at {:?} m is {value:.3e} m outside the tank (allowed {:.3e} m): it went through a wall",
+                        x.as_slice(),
+                        self.params.domain.map(|d| d.tolerance).unwrap_or(0.0)
+                    ),
+                ),
+                _ => (
+                    "density",
+                    format!(
+                        "rho={value:.2} kg/m^3 = {:.3} rho0, outside the band [{}, {}] rho0",
+                        value / self.params.eos.rho0,
+                        self.params.density_band[0],
+                        self.params.density_band[1]
+                    ),
+                ),
+            };
+            return Err(Instability {
+                time: self.time,
+                step: self.steps,
+                particle: Some(id),
+                quantity: quantity.into(),
+                detail,
+            });
+        }
+        let h = self.kernel.h();
+        let c0 = self.params.eos.c0;
+        let mut lim = h / (c0 + self.v_max);
+        if self.a_max > 0.0 {
+            lim = lim.min((h / self.a_max).sqrt());
+        }
+        if self.params.mu > 0.0 {
+            lim = lim.min(h * h * self.params.eos.rho0 / self.params.mu);
+        }
+        self.dt = self.params.cfl * lim;
+        if !(self.dt >= self.params.dt_floor) {
+            return Err(Instability {
+                time: self.time,
+                step: self.steps,
+                particle: None,
+                quantity: "dt".into(),
+                detail: format!(
+                    "time step collapsed: dt={:.3e} s below the floor {:.3e} s, from a_max={:.3e} m/s^2, v_max={:.3e} m/s (c0={c0} m/s, h={h:.4e} m, C={})",
+                    self.dt, self.params.dt_floor, self.a_max, self.v_max, self.params.cfl
+                ),
+            });
+        }
+        Ok(())
+    }
+
+    /// Total fluid volume sum m/rho (m^D).
+    pub fn fluid_volume(&self) -> f64 {
+        let p = &self.particles;
+        (0..p.len())
+            .filter(|&i| p.kind[i] == Kind::Fluid)
+            .map(|i| p.mass[i] / p.rho[i])
+            .sum()
+    }
+
+    /// Fluid kinetic energy sum m v^2 / 2 (J, or J/m in 2D).
+    pub fn kinetic_energy(&self) -> f64 {
+        let p = &self.particles;
+        (0..p.len())
+            .filter(|&i| p.kind[i] == Kind::Fluid)
+            .map(|i| 0.5 * p.mass[i] * p.vel[i].norm_squared())
+            .sum()
+    }
+
+    /// Fluid momentum sum m v.
+    pub fn momentum(&self) -> SVector<f64, D> {
+        let p = &self.particles;
+        (0..p.len())
+            .filter(|&i| p.kind[i] == Kind::Fluid)
+            .map(|i| p.vel[i] * p.mass[i])
+            .sum()
+    }
+
+    /// Pressure of particle k (Pa) from its current density.
+    pub fn pressure(&self, k: usize) -> f64 {
+        self.params.eos.pressure(self.particles.rho[k])
+    }
+
+    /// Kernel interpolation of the fluid volume fraction sum_j (m_j/rho_j) W(x - x_j) over fluid
+    /// particles, including the images across the given mirror planes (at most two, taken
+    /// perpendicular, so their composition is also an image).
+    pub fn fluid_fraction(&self, x: &SVector<f64, D>, mirrors: &[Plane<D>]) -> f64 {
+        let p = &self.particles;
+        let support = self.kernel.support();
+        let mut phi = 0.0;
+        let mut add_at = |q: &SVector<f64, D>| {
+            self.grid.for_each_neighbor(&p.pos, q, support, |j, _, r2| {
+                if p.kind[j] == Kind::Fluid {
+                    phi += p.mass[j] / p.rho[j] * self.kernel.w(r2.sqrt());
+                }
+            });
+        };
+        add_at(x);
+        // images across nearby planes, and across both when two are near (a corner)
+        let mut near = [None; 2];
+        let mut n_near = 0;
+        for m in mirrors.iter().take(2) {
+            if m.distance(x).abs() < support {
+                near[n_near] = Some(*m);
+                n_near += 1;
+            }
+        }
+        for m in near.iter().flatten() {
+            add_at(&m.mirror_point(x));
+        }
+        if let [Some(a), Some(b)] = near {
+            add_at(&b.mirror_point(&a.mirror_point(x)));
+        }
+        phi
+    }
+
+    /// Shepard-interpolated pressure of the fluid at x (Pa), or None where no fluid is near.
+    pub fn fluid_pressure_at(&self, x: &SVector<f64, D>) -> Option<f64> {
+        let p = &self.particles;
+        let support = self.kernel.support();
+        let (mut num, mut den) = (0.0, 0.0);
+        self.grid.for_each_neighbor(&p.pos, x, support, |j, _, r2| {
+            if p.kind[j] == Kind::Fluid {
+                let w = p.mass[j] / p.rho[j] * self.kernel.w(r2.sqrt());
+                num += w * self.params.eos.pressure(p.rho[j]);
+                den += w;
+            }
+        });
+        (den > 0.0).then(|| num / den)
+    }
+}

@@ -1,0 +1,137 @@
+//! VTK output for ParaView: particle frames as XML PolyData (`.vtp`) with a `.pvd` series, and
+//! legacy `.vtk` files, all written with vtkio. 2D runs are written in the x-z plane (y = 0), so
+//! "up" is z in both 2D and 3D.
+
+use crate::solver::Simulation;
+use std::io::Write;
+use std::path::Path;
+use vtkio::model::{
+    Attribute, Attributes, ByteOrder, DataArray, DataSet, ElementType, IOBuffer, PolyDataPiece,
+    Version, VertexNumbers, Vtk,
+};
+
+/// Build the VTK model of the particles selected by `keep` (by sorted index).
+pub fn particles_vtk<const D: usize>(
+    sim: &Simulation<D>,
+    title: &str,
+    keep: impl Fn(usize) -> bool,
+) -> Vtk {
+    let p = &sim.particles;
+    let idx: Vec<usize> = (0..p.len()).filter(|&k| keep(k)).collect();
+    let mut pts = Vec::with_capacity(3 * idx.len());
+    let mut vel = Vec::with_capacity(3 * idx.len());
+    let to3 = |v: &nalgebra::SVector<f64, D>| -> [f64; 3] {
+        if D == 3 {
+            [v[0], v[1], v[2]]
+        } else {
+            [v[0], 0.0, v[D - 1]]
+        }
+    };
+    for &k in &idx {
+        pts.extend_from_slice(&to3(&p.pos[k]));
+        vel.extend_from_slice(&to3(&p.vel[k]));
+    }
+    let rho: Vec<f64> = idx.iter().map(|&k| p.rho[k]).collect();
+    let press: Vec<f64> = idx.iter().map(|&k| sim.pressure(k)).collect();
+    let group: Vec<i32> = idx.iter().map(|&k| p.group[k] as i32).collect();
+    let pid: Vec<i32> = idx.iter().map(|&k| p.id[k] as i32).collect();
+    let n = idx.len() as u64;
+    let scalar = |name: &str, data: IOBuffer| {
+        Attribute::DataArray(DataArray {
+            name: name.into(),
+            elem: ElementType::Scalars {
+                num_comp: 1,
+                lookup_table: None,
+            },
+            data,
+        })
+    };
+    let point_data = vec![
+        Attribute::DataArray(DataArray {
+            name: "velocity".into(),
+            elem: ElementType::Vectors,
+            data: vel.into(),
+        }),
+        scalar("density", rho.into()),
+        scalar("pressure", press.into()),
+        scalar("id", group.into()),
+        scalar("particle", pid.into()),
+    ];
+    Vtk {
+        version: Version::new((1, 0)),
+        title: title.into(),
+        byte_order: ByteOrder::LittleEndian,
+        file_path: None,
+        data: DataSet::inline(PolyDataPiece {
+            points: pts.into(),
+            verts: Some(VertexNumbers::XML {
+                connectivity: (0..n).collect(),
+                offsets: (1..=n).collect(),
+            }),
+            data: Attributes {
+                point: point_data,
+                cell: Vec::new(),
+            },
+            ..Default::default()
+        }),
+    }
+}
+
+/// Write all particles as an XML PolyData frame (`.vtp`).
+pub fn write_frame<const D: usize>(sim: &Simulation<D>, path: &Path) -> std::io::Result<()> {
+    let vtk = particles_vtk(sim, "sloshing-opt frame", |_| true);
+    vtk.export(path)
+        .map_err(|e| std::io::Error::other(format!("{}: {e:?}", path.display())))
+}
+
+/// Write a legacy `.vtk` file (binary, or ASCII if `ascii`).
+pub fn write_legacy(mut vtk: Vtk, path: &Path, ascii: bool) -> std::io::Result<()> {
+    vtk.version = Version::new((4, 2));
+    vtk.byte_order = ByteOrder::BigEndian;
+    // legacy vertices: "1 i" per cell
+    if let DataSet::PolyData { pieces, .. } = &mut vtk.data {
+        for piece in pieces.iter_mut() {
+            if let vtkio::model::Piece::Inline(p) = piece {
+                if let Some(v) = p.verts.take() {
+                    let (num_cells, vertices) = v.into_legacy();
+                    p.verts = Some(VertexNumbers::Legacy {
+                        num_cells,
+                        vertices,
+                    });
+                }
+            }
+        }
+    }
+    let err = |e: vtkio::Error| std::io::Error::other(format!("{}: {e:?}", path.display()));
+    let tmp = path.with_extension("vtk.tmp");
+    if ascii {
+        let mut s = String::new();
+        vtk.write_legacy_ascii(&mut s).map_err(err)?;
+        std::fs::write(&tmp, s)?;
+    } else {
+        let mut buf = Vec::new();
+        vtk.write_legacy(&mut buf).map_err(err)?;
+        std::fs::write(&tmp, buf)?;
+    }
+    std::fs::rename(&tmp, path)
+}
+
+/// Write a ParaView `.pvd` collection of (time, file name) frames.
+pub fn write_pvd(path: &Path, frames: &[(f64, String)]) -> std::io::Result<()> {
+    let mut s = Vec::new();
+    writeln!(s, "<?xml version=\"1.0\"?>")?;
+    writeln!(
+        s,
+        "<VTKFile type=\"Collection\" version=\"0.1\" byte_order=\"LittleEndian\">"
+    )?;
+    writeln!(s, "  <Collection>")?;
+    for (t, f) in frames {
+        writeln!(
+            s,
+            "    <DataSet timestep=\"{t:.6}\" group=\"\" part=\"0\" file=\"{f}\"/>"
+        )?;
+    }
+    writeln!(s, "  </Collection>")?;
+    writeln!(s, "</VTKFile>")?;
+    crate::io_util::write_atomic(path, &s)
+}

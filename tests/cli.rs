@@ -1,0 +1,202 @@
+//! End-to-end tests of `sloshing-opt eval` through the real binary (tests 7 and 8 of the solver
+//! core issue).
+
+use std::path::Path;
+use std::process::Command;
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_sloshing-opt"))
+}
+
+fn root() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// Test 7: the shipped no-baffle design runs in 2D and its peak H/L lies above the steady tilt.
+#[test]
+fn eval_no_baffle_2d_writes_results_above_steady_tilt() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let st = bin()
+        .args([
+            "eval",
+            "designs/rajagounder-no-baffle.toml",
+            "--dim",
+            "2",
+            "--quiet",
+            "--out",
+        ])
+        .arg(&out)
+        .current_dir(root())
+        .status()
+        .unwrap();
+    assert!(st.success(), "eval exited with {st}");
+    let csv = std::fs::read_to_string(out.join("timeseries.csv")).unwrap();
+    let header = csv.lines().next().unwrap();
+    for col in [
+        "t",
+        "tau",
+        "h_over_l",
+        "h_left",
+        "h_right",
+        "volume_drift",
+        "kinetic_energy",
+        "dt",
+    ] {
+        assert!(
+            header.split(',').any(|c| c == col),
+            "timeseries.csv lacks column {col}: {header}"
+        );
+    }
+    assert!(csv.lines().count() > 300, "too few samples");
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("metrics.json")).unwrap()).unwrap();
+    for key in [
+        "design",
+        "dim",
+        "dx",
+        "h",
+        "kernel",
+        "density",
+        "fluid_particles",
+        "boundary_particles",
+        "steps",
+        "end_time",
+        "wall_seconds",
+        "particle_steps_per_second",
+        "rest_h_over_l",
+        "peak_h_over_l",
+        "peak_tau",
+        "integrated_sloshing",
+        "baffle_volume_m3",
+        "max_volume_drift",
+        "gauge_x_left",
+        "gauge_x_right",
+        "status",
+        "failure",
+    ] {
+        assert!(m.get(key).is_some(), "metrics.json lacks {key}");
+    }
+    assert_eq!(m["status"], "ok");
+    assert_eq!(m["dim"], 2);
+    let steady = (0.035 + (1.6 / 9.81) * 0.370 / 2.0) / 0.370;
+    let peak = m["peak_h_over_l"].as_f64().unwrap();
+    assert!(
+        peak > steady,
+        "peak H/L {peak} not above the steady tilt {steady:.4}"
+    );
+    assert!((m["rest_h_over_l"].as_f64().unwrap() - 0.035 / 0.37).abs() < 0.005);
+    assert!(m["max_volume_drift"].as_f64().unwrap() < 0.01);
+}
+
+fn refused(design_text: &str, key: &str) {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("bad.toml");
+    std::fs::write(&file, design_text).unwrap();
+    let out = dir.path().join("out");
+    let o = bin()
+        .args(["eval", "--quiet", "--dim", "2", "--out"])
+        .arg(&out)
+        .arg(&file)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "exit code for {key}: {err}");
+    assert!(err.contains(key), "message does not name {key}: {err}");
+    assert!(
+        err.contains("bad.toml"),
+        "message does not name the file: {err}"
+    );
+    assert!(
+        !out.exists(),
+        "results were written for a refused design ({key})"
+    );
+}
+
+const GOOD: &str = r#"
+[tank]
+length = 0.37
+height = 0.14
+width = 0.30
+fill = 0.25
+[excitation]
+acceleration = 1.6
+duration = 1.0
+end_time = 0.01
+[resolution]
+dx = 0.005
+[baffles]
+count = 1
+height = 0.05
+thickness = 0.01
+holes = 1
+hole_length = 0.1
+hole_height = 0.01
+hole_centre_height = 0.02
+"#;
+
+/// Test 8: malformed designs exit non-zero, name the key, and write nothing.
+#[test]
+fn malformed_designs_are_refused_by_key() {
+    refused(&GOOD.replace("fill = 0.25", "fill = 0.25 ]"), "tank.fill");
+    refused(
+        &GOOD.replace("duration = 1.0", "duration = 1.0\ndurration = 2.0"),
+        "durration",
+    );
+    refused(
+        &GOOD.replace("hole_height = 0.01", "hole_height = 0.08"),
+        "baffles.hole_height",
+    );
+    refused(&GOOD.replace("fill = 0.25", "fill = 1.5"), "tank.fill");
+    refused(
+        &GOOD.replace("height = 0.05", "height = 0.5"),
+        "baffles.height",
+    );
+}
+
+/// The good design runs (so the refusals above are about the changed key), and its VTK frames
+/// read back with vtkio with the right particle count and arrays.
+#[test]
+fn good_design_runs_and_writes_readable_frames() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("good.toml");
+    std::fs::write(
+        &file,
+        GOOD.replace("hole_length = 0.1", "hole_length = 0.15"),
+    )
+    .unwrap();
+    let out = dir.path().join("out");
+    let o = bin()
+        .args(["eval", "--quiet", "--dim", "2", "--vtk-every", "2", "--out"])
+        .arg(&out)
+        .arg(&file)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("metrics.json")).unwrap()).unwrap();
+    let total = (m["fluid_particles"].as_u64().unwrap() + m["boundary_particles"].as_u64().unwrap())
+        as usize;
+    let pvd = std::fs::read_to_string(out.join("frames/good.pvd")).unwrap();
+    assert!(pvd.matches("<DataSet").count() >= 2, "{pvd}");
+    let vtk = vtkio::Vtk::import(out.join("frames/frame_00001.vtp")).unwrap();
+    let vtkio::model::DataSet::PolyData { pieces, .. } = vtk.data else {
+        panic!("not PolyData")
+    };
+    let vtkio::model::Piece::Inline(piece) = &pieces[0] else {
+        panic!("not inline")
+    };
+    assert_eq!(piece.num_points(), total);
+    let names: Vec<String> = piece
+        .data
+        .point
+        .iter()
+        .map(|a| match a {
+            vtkio::model::Attribute::DataArray(d) => d.name.clone(),
+            vtkio::model::Attribute::Field { name, .. } => name.clone(),
+        })
+        .collect();
+    for n in ["velocity", "density", "pressure", "id"] {
+        assert!(names.iter().any(|x| x == n), "frame lacks {n}: {names:?}");
+    }
+}

@@ -1,0 +1,149 @@
+//! Instabilities are diagnosed with the time, the particle and the quantity.
+
+use nalgebra::SVector;
+use sloshing_opt::design::Design;
+use sloshing_opt::generator::generate;
+use sloshing_opt::particles::Kind;
+use sloshing_opt::solver::{Plane, Simulation};
+
+fn tank() -> sloshing_opt::generator::Setup<2> {
+    let d = Design::from_toml(
+        r#"
+[tank]
+length = 0.2
+height = 0.1
+width = 0.1
+fill = 0.4
+[excitation]
+acceleration = 0.0
+duration = 0.0
+end_time = 0.1
+[resolution]
+dx = 0.005
+dim = 2
+"#,
+        "diag.toml",
+    )
+    .unwrap();
+    generate::<2>(&d).unwrap()
+}
+
+fn first_fluid(s: &sloshing_opt::generator::Setup<2>) -> usize {
+    (0..s.particles.len())
+        .find(|&k| s.particles.kind[k] == Kind::Fluid)
+        .unwrap()
+}
+
+#[test]
+fn nan_density_is_diagnosed() {
+    let mut s = tank();
+    let k = first_fluid(&s);
+    s.particles.rho[k] = f64::NAN;
+    let id = s.particles.id[k];
+    let e = Simulation::new(s.params.clone(), s.particles)
+        .err()
+        .expect("NaN must stop the run");
+    assert_eq!(e.particle, Some(id));
+    assert_eq!(e.quantity, "non-finite value");
+    assert!(e.to_string().contains("t=0.000000"), "{e}");
+}
+
+#[test]
+fn particle_outside_the_wall_is_diagnosed() {
+    let mut s = tank();
+    let k = first_fluid(&s);
+    s.particles.pos[k][0] = -0.02; // 2 cm behind the left wall, among the wall particles
+    let id = s.particles.id[k];
+    let e = Simulation::new(s.params.clone(), s.particles)
+        .err()
+        .expect("must stop");
+    assert_eq!(e.particle, Some(id));
+    assert_eq!(e.quantity, "position");
+    assert!(e.detail.contains("outside the tank"), "{e}");
+}
+
+#[test]
+fn density_outside_the_band_is_diagnosed() {
+    let mut s = tank();
+    let k = first_fluid(&s);
+    s.particles.rho[k] = 1500.0;
+    let e = Simulation::new(s.params.clone(), s.particles)
+        .err()
+        .expect("must stop");
+    assert_eq!(e.quantity, "density");
+    assert!(e.detail.contains("1.500 rho0"), "{e}");
+}
+
+#[test]
+fn time_step_collapse_is_diagnosed() {
+    let mut s = tank();
+    s.params.dt_floor = 1.0; // any real dt is below this floor
+    let e = Simulation::new(s.params.clone(), s.particles)
+        .err()
+        .expect("must stop");
+    assert_eq!(e.quantity, "dt");
+    assert!(
+        e.detail.contains("a_max=") && e.detail.contains("v_max="),
+        "{e}"
+    );
+}
+
+/// A symmetry plane makes a half block see a full kernel: the summation density of the row next
+/// to the plane equals that of the interior.
+#[test]
+fn symmetry_plane_mirrors_the_kernel() {
+    use sloshing_opt::design::SolverOptions;
+    let _ = SolverOptions::default();
+    let mut s = tank();
+    s.params.density = sloshing_opt::solver::DensityMethod::Summation;
+    s.params.shepard = false;
+    // keep only fluid particles, and put a symmetry plane at x = 0 instead of the left wall
+    let p = &s.particles;
+    let mut q = sloshing_opt::particles::Particles::<2>::default();
+    for k in 0..p.len() {
+        if p.kind[k] == Kind::Fluid {
+            q.push(p.pos[k], p.vel[k], p.rho[k], p.mass[k], Kind::Fluid, 0);
+        }
+    }
+    s.params.symmetry = vec![Plane {
+        point: SVector::zeros(),
+        normal: SVector::<f64, 2>::new(1.0, 0.0),
+    }];
+    s.params.domain = None;
+    s.params.density_band = [0.1, 10.0];
+    s.params.body.gravity = 0.0;
+    let sim = Simulation::new(s.params.clone(), q).unwrap();
+    let dx = 0.005;
+    let rho_at = |x: f64, z: f64| {
+        let k = (0..sim.particles.len())
+            .find(|&k| (sim.particles.pos[k] - SVector::<f64, 2>::new(x, z)).norm() < 1e-9)
+            .unwrap();
+        sim.particles.rho[k]
+    };
+    let mid = 4.5 * dx; // middle of the 8 liquid rows: a full kernel in z
+    let edge = rho_at(0.5 * dx, mid);
+    let inner = rho_at(10.5 * dx, mid);
+    assert!(
+        ((edge - inner) / inner).abs() < 1e-9,
+        "edge {edge} vs interior {inner}"
+    );
+    // and without the plane the edge density is clearly deficient
+    let mut p2 = s.params.clone();
+    p2.symmetry.clear();
+    let mut q2 = sloshing_opt::particles::Particles::<2>::default();
+    for k in 0..sim.particles.len() {
+        q2.push(
+            sim.particles.pos[k],
+            SVector::zeros(),
+            1000.0,
+            sim.particles.mass[k],
+            Kind::Fluid,
+            0,
+        );
+    }
+    let sim2 = Simulation::new(p2, q2).unwrap();
+    let k = (0..sim2.particles.len())
+        .find(|&k| (sim2.particles.pos[k] - SVector::<f64, 2>::new(0.5 * dx, mid)).norm() < 1e-9)
+        .unwrap();
+    assert!(sim2.particles.rho[k] < 0.9 * inner);
+}

@@ -1,0 +1,271 @@
+//! Physics acceptance tests of the solver core (issue: the SPH solver core). Each asserts a
+//! number against theory: momentum conservation, hydrostatics, the steady tilt under lateral
+//! acceleration and the free sloshing period.
+
+use nalgebra::SVector;
+use sloshing_opt::design::Design;
+use sloshing_opt::equations::Tait;
+use sloshing_opt::eval::{run_design, RunOptions};
+use sloshing_opt::generator::generate;
+use sloshing_opt::kernel::KernelKind;
+use sloshing_opt::particles::{group, Kind, Particles};
+use sloshing_opt::solver::{BodyForce, DensityMethod, Repulsion, SimParams, Simulation};
+
+fn free_params(density: DensityMethod) -> SimParams<2> {
+    let dx = 0.005;
+    SimParams {
+        kernel: KernelKind::CubicSpline,
+        h: 1.2 * dx,
+        dx,
+        eos: Tait {
+            rho0: 1000.0,
+            c0: 20.0,
+            gamma: 7.0,
+        },
+        density,
+        shepard: false,
+        delta: 0.1,
+        alpha: 0.05,
+        mu: 1.0e-3,
+        cfl: 0.2,
+        body: BodyForce {
+            gravity: 0.0,
+            accel: 0.0,
+            duration: 0.0,
+            ramp: 0.0,
+        },
+        damping_rate: 0.0,
+        damping_until: 0.0,
+        walls: vec![],
+        symmetry: vec![],
+        repulsion: Repulsion {
+            r0: dx,
+            d: 1.0,
+            p1: 12,
+            p2: 4,
+        },
+        domain: None,
+        density_band: [0.5, 1.5],
+        dt_floor: 1e-9,
+    }
+}
+
+/// Test 3: pairwise forces are antisymmetric, so a free blob keeps its momentum.
+#[test]
+fn free_blob_conserves_momentum() {
+    for density in [DensityMethod::Rate, DensityMethod::Summation] {
+        let prm = free_params(density);
+        let dx = prm.dx;
+        let mut p = Particles::<2>::default();
+        let mut state = 12345u64;
+        let mut rnd = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((state >> 11) as f64 / (1u64 << 53) as f64) - 0.5
+        };
+        for i in -10..10 {
+            for j in -10..10 {
+                let x = SVector::<f64, 2>::new((i as f64 + 0.5) * dx, (j as f64 + 0.5) * dx);
+                if x.norm() < 0.045 {
+                    let v = SVector::<f64, 2>::new(0.3 * rnd() + 0.1, 0.3 * rnd());
+                    let rho = 1000.0 * (1.0 + 0.01 * rnd());
+                    p.push(x, v, rho, 1000.0 * dx * dx, Kind::Fluid, group::FLUID);
+                }
+            }
+        }
+        let mut sim = Simulation::new(prm, p).unwrap();
+        let p0 = sim.momentum();
+        let scale: f64 = (0..sim.particles.len())
+            .map(|k| sim.particles.mass[k] * sim.particles.vel[k].norm())
+            .sum();
+        for _ in 0..100 {
+            sim.step().unwrap();
+        }
+        let drift = (sim.momentum() - p0).norm() / scale;
+        assert!(
+            drift < 1e-12,
+            "{density:?}: momentum drift {drift:e} relative after 100 steps"
+        );
+    }
+}
+
+fn design(text: &str) -> Design {
+    Design::from_toml(text, "test.toml").unwrap()
+}
+
+/// Test 4: a 2D tank at rest for 1 s stays at rest with hydrostatic pressure.
+#[test]
+fn hydrostatic_tank_stays_at_rest() {
+    let d = design(
+        r#"
+name = "hydrostatic"
+[tank]
+length = 0.2
+height = 0.25
+width = 0.1
+fill = 0.4
+[excitation]
+acceleration = 0.0
+duration = 0.0
+end_time = 1.0
+[resolution]
+dx = 0.005
+dim = 2
+"#,
+    );
+    let setup = generate::<2>(&d).unwrap();
+    let depth = setup.realised.fill_height;
+    let mut sim = Simulation::new(setup.params.clone(), setup.particles).unwrap();
+    let v0 = sim.fluid_volume();
+    sim.run_until(1.0, |_| {}).unwrap();
+    let g = 9.81;
+    let vmax = (0..sim.particles.len())
+        .filter(|&k| sim.particles.kind[k] == Kind::Fluid)
+        .map(|k| sim.particles.vel[k].norm())
+        .fold(0.0, f64::max);
+    let limit = 0.01 * (g * depth).sqrt();
+    assert!(
+        vmax < limit,
+        "max speed {vmax:.3e} m/s at t = 1 s, limit {limit:.3e}"
+    );
+    // floor pressure: mean of the fluid pressure interpolated on the first particle row
+    // (z = dx/2) and the pressure of the top floor layer (z = -dx/2), i.e. at z = 0,
+    // over the middle third of the tank
+    let dx = d.resolution.dx;
+    let l = setup.realised.length;
+    let mut fluid_p = Vec::new();
+    let mut x = l / 3.0;
+    while x < 2.0 * l / 3.0 {
+        fluid_p.push(
+            sim.fluid_pressure_at(&SVector::<f64, 2>::new(x, 0.5 * dx))
+                .unwrap(),
+        );
+        x += 0.5 * dx;
+    }
+    let floor: Vec<f64> = (0..sim.particles.len())
+        .filter(|&k| {
+            let q = sim.particles.pos[k];
+            sim.particles.kind[k] == Kind::Fixed
+                && (q[1] + 0.5 * dx).abs() < 1e-9
+                && q[0] > l / 3.0
+                && q[0] < 2.0 * l / 3.0
+        })
+        .map(|k| sim.pressure(k))
+        .collect();
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    let p_floor = 0.5 * (mean(&fluid_p) + mean(&floor));
+    let expect = 1000.0 * g * depth;
+    let err = (p_floor - expect).abs() / expect;
+    println!("hydrostatic: v_max {vmax:.2e} m/s (limit {limit:.2e}), floor pressure {p_floor:.1} Pa vs {expect:.1} Pa ({:+.2} %)", 100.0 * (p_floor - expect) / expect);
+    assert!(
+        err < 0.05,
+        "floor pressure {p_floor:.1} Pa against rho0 g H = {expect:.1} Pa ({:.2} %)",
+        100.0 * err
+    );
+    let drift = (sim.fluid_volume() - v0) / v0;
+    println!("hydrostatic: volume drift {drift:.2e}");
+    assert!(drift.abs() < 0.005, "volume drift {drift:e}");
+    // no particle left the tank (the domain check would have stopped the run) and all are inside
+    for k in 0..sim.particles.len() {
+        if sim.particles.kind[k] == Kind::Fluid {
+            let q = sim.particles.pos[k];
+            assert!(q[0] > 0.0 && q[0] < l && q[1] > 0.0 && q[1] < setup.realised.height);
+        }
+    }
+}
+
+/// Tests 5 and 6 share one run (6 s of held acceleration, then 3 s of free oscillation) to keep
+/// the suite fast:
+/// 5. steady tilt: a = 0.5 m/s^2 ramped over 1 s, velocity relaxation until t = 4 s, slope
+///    (h_right - h_left)/(x_right - x_left) averaged over 4..6 s within 3 % of a/g;
+/// 6. free sloshing period: the acceleration is removed at t = 6 s, releasing the tank from the
+///    steady (linear) tilt; the period of h_right - h_left is within 5 % of linear theory
+///    omega^2 = g k tanh(k h), k = pi/L (../shared/validation/analytic_sloshing_linear_natural_frequencies.csv
+///    lists the same formula for the Rajagounder tank).
+#[test]
+fn steady_tilt_and_free_sloshing_period() {
+    let a = 0.5;
+    let d = design(&format!(
+        r#"
+name = "tilt"
+[tank]
+length = 0.370
+height = 0.140
+width = 0.30
+fill = 0.5
+[excitation]
+acceleration = {a}
+duration = 6.0
+ramp = 1.0
+end_time = 9.0
+[resolution]
+dx = 0.005
+dim = 2
+[solver]
+damping_rate = 4.0
+damping_until = 4.0
+"#
+    ));
+    let out = run_design(&d, &RunOptions::default()).unwrap();
+    assert!(out.failure.is_none(), "{:?}", out.failure);
+    let m = &out.metrics;
+    let g = 9.81;
+    let span = m.gauge_x_right - m.gauge_x_left;
+    let tilt: Vec<f64> = out
+        .samples
+        .iter()
+        .filter(|s| s.t >= 4.0 && s.t <= 6.0)
+        .map(|s| (s.h_right - s.h_left) / span)
+        .collect();
+    let slope = tilt.iter().sum::<f64>() / tilt.len() as f64;
+    let err = (slope - a / g).abs() / (a / g);
+    println!(
+        "steady tilt: slope {slope:.5} against a/g = {:.5} ({:+.2} %)",
+        a / g,
+        100.0 * (slope - a / g) / (a / g)
+    );
+    assert!(
+        err < 0.03,
+        "steady slope {slope:.5} against a/g = {:.5} ({:.2} %)",
+        a / g,
+        100.0 * err
+    );
+
+    // free oscillation after release
+    let sig: Vec<(f64, f64)> = out
+        .samples
+        .iter()
+        .filter(|s| s.t > 6.0)
+        .map(|s| (s.t, s.h_right - s.h_left))
+        .collect();
+    let mean = sig.iter().map(|s| s.1).sum::<f64>() / sig.len() as f64;
+    let mut crossings = Vec::new();
+    for w in sig.windows(2) {
+        let (a0, a1) = (w[0].1 - mean, w[1].1 - mean);
+        if a0 == 0.0 || a0.signum() != a1.signum() {
+            crossings.push(w[0].0 + (w[1].0 - w[0].0) * a0 / (a0 - a1));
+        }
+    }
+    assert!(
+        crossings.len() >= 4,
+        "only {} zero crossings after release",
+        crossings.len()
+    );
+    let period =
+        2.0 * (crossings[crossings.len() - 1] - crossings[0]) / (crossings.len() - 1) as f64;
+    let h = m.geometry.fill_height;
+    let k = std::f64::consts::PI / m.geometry.length;
+    let omega = (g * k * (k * h).tanh()).sqrt();
+    let theory = 2.0 * std::f64::consts::PI / omega;
+    let perr = (period - theory).abs() / theory;
+    println!(
+        "free sloshing: period {period:.4} s against linear theory {theory:.4} s ({:+.2} %)",
+        100.0 * (period - theory) / theory
+    );
+    assert!(
+        perr < 0.05,
+        "period {period:.4} s against linear theory {theory:.4} s ({:.2} %)",
+        100.0 * perr
+    );
+}
