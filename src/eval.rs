@@ -257,7 +257,7 @@ fn run_dim<const D: usize>(design: &Design, opts: &RunOptions) -> Result<RunOutp
             record(&sim, &mut samples);
             sample_count += 1;
             if let Some(every) = opts.vtk_every {
-                if every > 0 && sample_count % every == 0 {
+                if every > 0 && sample_count.is_multiple_of(every) {
                     write_frame(&sim, &mut frames)?;
                 }
             }

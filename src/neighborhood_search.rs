@@ -139,6 +139,53 @@ impl<const D: usize> CellGrid<D> {
         Ok(())
     }
 
+    /// Number of cells of the last build.
+    pub fn cell_count(&self) -> usize {
+        self.cell_start.len().saturating_sub(1)
+    }
+
+    /// Sorted particle indices of cell `c`.
+    pub fn cell_range(&self, c: usize) -> std::ops::Range<usize> {
+        self.cell_start[c] as usize..self.cell_start[c + 1] as usize
+    }
+
+    /// Whether any cell of the 3^D block around `x` satisfies `f(cell)`.
+    #[inline]
+    pub fn any_cell_near(&self, x: &SVector<f64, D>, f: impl Fn(usize) -> bool) -> bool {
+        let mut lo = [0usize; D];
+        let mut hi = [0usize; D];
+        for a in 0..D {
+            let c = self.cell_coord(x, a);
+            if c < -1 || c > self.dims[a] as i64 {
+                return false;
+            }
+            lo[a] = (c - 1).max(0) as usize;
+            hi[a] = ((c + 1).min(self.dims[a] as i64 - 1)) as usize;
+        }
+        let mut idx = lo;
+        loop {
+            let mut cell = 0usize;
+            for a in (0..D).rev() {
+                cell = cell * self.dims[a] + idx[a];
+            }
+            if f(cell) {
+                return true;
+            }
+            let mut a = 0;
+            loop {
+                if a >= D {
+                    return false;
+                }
+                idx[a] += 1;
+                if idx[a] <= hi[a] {
+                    break;
+                }
+                idx[a] = lo[a];
+                a += 1;
+            }
+        }
+    }
+
     /// Visit every particle j of the sorted set `pos` with |x - x_j| < `radius` (radius must not
     /// exceed the cell size). `f(j, x - x_j, |x - x_j|^2)`.
     #[inline(always)]

@@ -196,6 +196,29 @@ pub struct Instability {
     pub detail: String,
 }
 
+/// Visit the neighbours of x within `radius` and, for every symmetry plane closer than `radius`,
+/// the mirror images of the particles across it: `f(j, r_ij, r^2, image plane)`, where for an
+/// image r_ij = x - M(x_j) (the mirror of M(x) - x_j).
+#[inline(always)]
+fn neighbours_and_images<const D: usize>(
+    grid: &CellGrid<D>,
+    pos: &[SVector<f64, D>],
+    symmetry: &[Plane<D>],
+    x: &SVector<f64, D>,
+    radius: f64,
+    mut f: impl FnMut(usize, SVector<f64, D>, f64, Option<&Plane<D>>),
+) {
+    grid.for_each_neighbor(pos, x, radius, |j, rij, r2| f(j, rij, r2, None));
+    for s in symmetry {
+        if s.distance(x) < radius {
+            let xm = s.mirror_point(x);
+            grid.for_each_neighbor(pos, &xm, radius, |j, dm, r2| {
+                f(j, s.mirror_vector(&dm), r2, Some(s))
+            });
+        }
+    }
+}
+
 /// Per-step diagnostics reduced over particles.
 #[derive(Clone, Copy, Debug, Default)]
 struct StepStats {
@@ -249,6 +272,9 @@ pub struct Simulation<const D: usize> {
     vel_pred: Vec<SVector<f64, D>>,
     rho_pred: Vec<f64>,
     p_over_rho2: Vec<f64>,
+    /// per grid cell: does it hold a fluid particle (lets wall particles far from the liquid
+    /// skip their neighbour loop)
+    cell_has_fluid: Vec<bool>,
     scratch_v: Vec<SVector<f64, D>>,
     scratch_f: Vec<f64>,
     scratch_k: Vec<Kind>,
@@ -275,6 +301,7 @@ impl<const D: usize> Simulation<D> {
             vel_pred: vec![SVector::zeros(); n],
             rho_pred: vec![0.0; n],
             p_over_rho2: vec![0.0; n],
+            cell_has_fluid: Vec::new(),
             scratch_v: Vec::with_capacity(n),
             scratch_f: Vec::with_capacity(n),
             scratch_k: Vec::with_capacity(n),
@@ -409,6 +436,12 @@ impl<const D: usize> Simulation<D> {
         apply_perm(&mut p.kind, perm, &mut self.scratch_k);
         apply_perm(&mut p.group, perm, &mut self.scratch_u8);
         apply_perm(&mut p.id, perm, &mut self.scratch_u32);
+        let ncell = self.grid.cell_count();
+        self.cell_has_fluid.clear();
+        self.cell_has_fluid.resize(ncell, false);
+        for c in 0..ncell {
+            self.cell_has_fluid[c] = p.kind[self.grid.cell_range(c)].contains(&Kind::Fluid);
+        }
         Ok(())
     }
 
@@ -477,13 +510,7 @@ impl<const D: usize> Simulation<D> {
                     sum += p.mass[j] * w;
                     norm += p.mass[j] / p.rho[j] * w;
                 };
-                grid.for_each_neighbor(&p.pos, &xi, support, |j, _, r2| add(j, r2));
-                for s in sym {
-                    if s.distance(&xi) < support {
-                        let xm = s.mirror_point(&xi);
-                        grid.for_each_neighbor(&p.pos, &xm, support, |j, _, r2| add(j, r2));
-                    }
-                }
+                neighbours_and_images(grid, &p.pos, sym, &xi, support, |j, _, r2, _| add(j, r2));
                 let mut r = if shepard && norm > 0.0 {
                     sum / norm
                 } else {
@@ -524,6 +551,7 @@ impl<const D: usize> Simulation<D> {
         let vel = &self.vel_pred;
         let rho = &self.rho_pred;
         let pr2 = &self.p_over_rho2;
+        let cell_has_fluid = &self.cell_has_fluid;
         let sym = &prm.symmetry;
         self.acc
             .par_iter_mut()
@@ -538,6 +566,15 @@ impl<const D: usize> Simulation<D> {
                     return;
                 }
                 let xi = p.pos[i];
+                if kind_i == Kind::Fixed
+                    && !grid.any_cell_near(&xi, |c| cell_has_fluid[c])
+                    && sym.iter().all(|s| s.distance(&xi) >= support)
+                {
+                    // no fluid (nor fluid image) within the support: a wall particle's rate is zero
+                    *acc_i = SVector::zeros();
+                    *drho_i = 0.0;
+                    return;
+                }
                 let vi = vel[i];
                 let rho_i = rho[i];
                 let pr2_i = pr2[i];
@@ -597,17 +634,13 @@ impl<const D: usize> Simulation<D> {
                                 );
                         }
                     };
-                grid.for_each_neighbor(&p.pos, &xi, support, |j, rij, r2| {
-                    interact(j, rij, r2, vel[j])
+                neighbours_and_images(grid, &p.pos, sym, &xi, support, |j, rij, r2, image| {
+                    let vj = match image {
+                        Some(s) => s.mirror_vector(&vel[j]),
+                        None => vel[j],
+                    };
+                    interact(j, rij, r2, vj)
                 });
-                for s in sym {
-                    if s.distance(&xi) < support {
-                        let xm = s.mirror_point(&xi);
-                        grid.for_each_neighbor(&p.pos, &xm, support, |j, dm, r2| {
-                            interact(j, s.mirror_vector(&dm), r2, s.mirror_vector(&vel[j]))
-                        });
-                    }
-                }
                 if fluid_i {
                     a += body;
                     if relax > 0.0 {
@@ -749,7 +782,8 @@ impl<const D: usize> Simulation<D> {
             lim = lim.min(h * h * self.params.eos.rho0 / self.params.mu);
         }
         self.dt = self.params.cfl * lim;
-        if !(self.dt >= self.params.dt_floor) {
+        // written so that a NaN dt also stops the run
+        if self.dt.is_nan() || self.dt < self.params.dt_floor {
             return Err(Instability {
                 time: self.time,
                 step: self.steps,

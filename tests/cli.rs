@@ -200,3 +200,37 @@ fn good_design_runs_and_writes_readable_frames() {
         assert!(names.iter().any(|x| x == n), "frame lacks {n}: {names:?}");
     }
 }
+
+/// An unstable run stops, still writes metrics.json with status `unstable` and the diagnosis
+/// (time, particle, quantity), and exits with code 1.
+#[test]
+fn unstable_run_is_recorded_and_exits_1() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("stiff.toml");
+    // a density band of +-0.01 % is left within a few steps of the step excitation
+    let text = GOOD.replace("end_time = 0.01", "end_time = 0.2")
+        + "[solver]\ndensity_band = [0.9999, 1.0001]\n";
+    std::fs::write(&file, text).unwrap();
+    let out = dir.path().join("out");
+    let o = bin()
+        .args(["eval", "--quiet", "--dim", "2", "--threads", "1", "--out"])
+        .arg(&out)
+        .arg(&file)
+        .output()
+        .unwrap();
+    assert_eq!(
+        o.status.code(),
+        Some(1),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("metrics.json")).unwrap()).unwrap();
+    assert_eq!(m["status"], "unstable");
+    let f = m["failure"].as_str().unwrap();
+    assert!(
+        f.contains("density") && f.contains("particle") && f.contains("t="),
+        "{f}"
+    );
+    assert!(m["end_time"].as_f64().unwrap() < 0.2);
+}
