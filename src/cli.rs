@@ -32,6 +32,53 @@ pub enum Command {
     /// Run one tank-and-baffle design under its lateral acceleration and measure peak H/L,
     /// integrated sloshing and baffle volume.
     Eval(EvalArgs),
+    /// Search baffle designs (argmin Nelder-Mead or particle swarm) over the space of a search
+    /// file; writes evaluations.csv, pareto.csv, best.toml, best.vtk and report.md.
+    Search(SearchArgs),
+    /// Run one design and export all particles at the instant of peak H/L as a legacy .vtk file
+    /// for ParaView (walls and baffles with an `id` field, the liquid with velocity and pressure).
+    Export(ExportArgs),
+}
+
+/// Arguments of `search`.
+#[derive(clap::Args, Debug)]
+pub struct SearchArgs {
+    /// The search file (TOML), e.g. designs/designs.toml.
+    pub file: PathBuf,
+    /// Output folder [default: results/search-<name>].
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Continue an interrupted search from its evaluations.csv (no finished candidate is run again).
+    #[arg(long)]
+    pub resume: bool,
+    /// Worker threads [default: all cores].
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// No progress output.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// Arguments of `export`.
+#[derive(clap::Args, Debug)]
+pub struct ExportArgs {
+    /// The design file (TOML).
+    pub design: PathBuf,
+    /// The .vtk file to write.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Override resolution.dx (m).
+    #[arg(long)]
+    pub dx: Option<f64>,
+    /// Override resolution.dim (2 or 3).
+    #[arg(long)]
+    pub dim: Option<usize>,
+    /// Write ASCII instead of binary legacy VTK.
+    #[arg(long)]
+    pub ascii: bool,
+    /// Worker threads [default: all cores].
+    #[arg(long)]
+    pub threads: Option<usize>,
 }
 
 /// Arguments of `eval`.
@@ -82,6 +129,8 @@ pub fn main() -> i32 {
 pub fn run(cli: Cli) -> i32 {
     match cli.command {
         Command::Eval(args) => with_threads(args.threads, || eval_cmd(&args)),
+        Command::Search(args) => with_threads(args.threads, || search_cmd(&args)),
+        Command::Export(args) => with_threads(args.threads, || export_cmd(&args)),
     }
 }
 
@@ -134,6 +183,7 @@ fn eval_cmd(args: &EvalArgs) -> i32 {
     let opts = RunOptions {
         vtk_every: args.vtk_every,
         frames_dir: None,
+        capture_peak: false,
         progress: if args.quiet {
             Progress::Quiet
         } else {
@@ -174,6 +224,108 @@ fn eval_cmd(args: &EvalArgs) -> i32 {
         }
         Err(EvalError::Io(e)) => {
             eprintln!("error: writing results: {e}");
+            EXIT_IO
+        }
+    }
+}
+
+fn search_cmd(args: &SearchArgs) -> i32 {
+    use crate::search::{run_search, SearchError, SearchOptions};
+    let out_dir = match &args.out {
+        Some(o) => o.clone(),
+        None => {
+            // the default folder needs the name from the file; load it once for that
+            match crate::search::SearchFile::load(&args.file) {
+                Ok((s, _, _)) => PathBuf::from("results").join(format!("search-{}", s.name)),
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    return EXIT_INPUT;
+                }
+            }
+        }
+    };
+    let opts = SearchOptions {
+        out_dir: out_dir.clone(),
+        resume: args.resume,
+        quiet: args.quiet,
+    };
+    match run_search(&args.file, &opts) {
+        Ok(r) => {
+            if !args.quiet {
+                match r.best {
+                    Some(b) => {
+                        let row = &r.rows[b];
+                        println!(
+                            "best: {} (count {}, height {:.3} H, holes {}), objective {:.4}, peak H/L {:.4}, integrated sloshing {:.4}, volume {:.3e} m^3",
+                            row.design, row.vars.count, row.vars.height, row.vars.holes, row.objective, row.peak_h_over_l, row.integrated_sloshing, row.baffle_volume_m3
+                        );
+                    }
+                    None => println!("no candidate ran successfully"),
+                }
+                println!("report: {}", out_dir.join("report.md").display());
+            }
+            EXIT_OK
+        }
+        Err(SearchError::Input(e)) => {
+            eprintln!("error: {e}");
+            EXIT_INPUT
+        }
+        Err(SearchError::Io(e)) => {
+            eprintln!("error: {e}");
+            EXIT_IO
+        }
+    }
+}
+
+fn export_cmd(args: &ExportArgs) -> i32 {
+    let design = match load_design(&args.design, args.dx, args.dim, None) {
+        Ok(d) => d,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return EXIT_INPUT;
+        }
+    };
+    let opts = RunOptions {
+        capture_peak: true,
+        ..RunOptions::default()
+    };
+    match eval::run_design(&design, &opts) {
+        Ok(out) => {
+            let Some(vtk) = out.peak_snapshot else {
+                eprintln!(
+                    "error: the run stopped before its first sample: {}",
+                    out.metrics.failure.unwrap_or_default()
+                );
+                return EXIT_UNSTABLE;
+            };
+            if let Err(e) = crate::vtk_output::write_legacy(vtk, &args.out, args.ascii) {
+                eprintln!("error: {}: {e}", args.out.display());
+                return EXIT_IO;
+            }
+            println!(
+                "{}: particles at peak H/L = {:.4} (tau = {:.3}) written to {}",
+                design.name,
+                out.metrics.peak_h_over_l,
+                out.metrics.peak_tau,
+                args.out.display()
+            );
+            if let Some(f) = out.metrics.failure {
+                eprintln!("error: {f}");
+                return EXIT_UNSTABLE;
+            }
+            EXIT_OK
+        }
+        Err(EvalError::Design(e)) => {
+            let e = if e.file == "<design>" {
+                e.in_file(&args.design.display().to_string())
+            } else {
+                e
+            };
+            eprintln!("error: {e}");
+            EXIT_INPUT
+        }
+        Err(EvalError::Io(e)) => {
+            eprintln!("error: {e}");
             EXIT_IO
         }
     }

@@ -111,6 +111,8 @@ pub struct RunOptions {
     pub frames_dir: Option<PathBuf>,
     /// progress reporting
     pub progress: Progress,
+    /// keep a VTK snapshot of all particles at the instant of peak H/L
+    pub capture_peak: bool,
 }
 
 impl Default for RunOptions {
@@ -119,6 +121,7 @@ impl Default for RunOptions {
             vtk_every: None,
             frames_dir: None,
             progress: Progress::Quiet,
+            capture_peak: false,
         }
     }
 }
@@ -132,6 +135,8 @@ pub struct RunOutput {
     pub samples: Vec<Sample>,
     /// the instability, if the run stopped early
     pub failure: Option<Instability>,
+    /// all particles at the instant of peak H/L (with `capture_peak`)
+    pub peak_snapshot: Option<vtkio::Vtk>,
 }
 
 /// Errors of an evaluation: bad input or failed output.
@@ -208,13 +213,24 @@ fn run_dim<const D: usize>(design: &Design, opts: &RunOptions) -> Result<RunOutp
                 metrics,
                 samples,
                 failure: Some(inst),
+                peak_snapshot: None,
             });
         }
     };
     let v0 = sim.fluid_volume();
-    let record = |sim: &Simulation<D>, samples: &mut Vec<Sample>| {
+    let mut peak_snapshot: Option<(f64, vtkio::Vtk)> = None;
+    let mut record = |sim: &Simulation<D>, samples: &mut Vec<Sample>| {
         let hl = left.height(sim);
         let hr = right.height(sim);
+        if opts.capture_peak && peak_snapshot.as_ref().is_none_or(|(p, _)| hr / l > *p) {
+            let title = format!(
+                "{} at peak H/L = {:.4}, t = {:.4} s",
+                design.name,
+                hr / l,
+                sim.time
+            );
+            peak_snapshot = Some((hr / l, vtk_output::particles_vtk(sim, &title, |_| true)));
+        }
         samples.push(Sample {
             t: sim.time,
             tau: tau_of(sim.time),
@@ -314,6 +330,7 @@ fn run_dim<const D: usize>(design: &Design, opts: &RunOptions) -> Result<RunOutp
         metrics,
         samples,
         failure,
+        peak_snapshot: peak_snapshot.map(|p| p.1),
     })
 }
 

@@ -12,10 +12,10 @@ use crate::equations::Tait;
 use crate::particles::{group, Kind, Particles};
 use crate::solver::{BodyForce, Domain, Plane, Repulsion, SimParams, Wall};
 use nalgebra::SVector;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// The geometry as realised on the lattice (all in m, volumes in m^3).
-#[derive(Clone, Debug, Serialize, PartialEq)]
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 pub struct Realised {
     /// spatial dimension
     pub dim: usize,

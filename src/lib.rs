@@ -17,5 +17,7 @@ pub mod io_util;
 pub mod kernel;
 pub mod neighborhood_search;
 pub mod particles;
+pub mod plot;
+pub mod search;
 pub mod solver;
 pub mod vtk_output;

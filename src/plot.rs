@@ -1,0 +1,245 @@
+//! Small self-contained SVG charts (line and scatter) with axes, ticks, axis labels with units
+//! and a legend. Written by hand so that text needs no font files.
+
+use std::fmt::Write;
+
+/// One data series.
+#[derive(Clone, Debug)]
+pub struct Series {
+    /// legend label
+    pub label: String,
+    /// (x, y) points
+    pub points: Vec<(f64, f64)>,
+    /// draw as markers instead of a line
+    pub markers: bool,
+    /// CSS colour
+    pub colour: String,
+}
+
+const PALETTE: [&str; 6] = [
+    "#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b",
+];
+
+/// The i-th colour of the palette.
+pub fn colour(i: usize) -> String {
+    PALETTE[i % PALETTE.len()].to_string()
+}
+
+fn nice_ticks(lo: f64, hi: f64, n: usize) -> Vec<f64> {
+    let span = (hi - lo).max(1e-300);
+    let raw = span / n as f64;
+    let mag = 10f64.powf(raw.log10().floor());
+    let step = [1.0, 2.0, 2.5, 5.0, 10.0]
+        .iter()
+        .map(|m| m * mag)
+        .find(|s| *s >= raw)
+        .unwrap_or(10.0 * mag);
+    let mut t = (lo / step).ceil() * step;
+    let mut out = Vec::new();
+    while t <= hi + 1e-9 * step {
+        out.push(if t.abs() < 1e-12 * step { 0.0 } else { t });
+        t += step;
+    }
+    out
+}
+
+fn escape(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+}
+
+/// Render a chart as SVG text.
+pub fn chart(title: &str, x_label: &str, y_label: &str, series: &[Series]) -> String {
+    let (w, h) = (720.0, 440.0);
+    let (ml, mr, mt, mb) = (80.0, 200.0, 40.0, 60.0);
+    let pts = series
+        .iter()
+        .flat_map(|s| s.points.iter())
+        .filter(|p| p.0.is_finite() && p.1.is_finite());
+    let (mut x0, mut x1, mut y0, mut y1) = (
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    );
+    for &(x, y) in pts {
+        x0 = x0.min(x);
+        x1 = x1.max(x);
+        y0 = y0.min(y);
+        y1 = y1.max(y);
+    }
+    if !x0.is_finite() {
+        (x0, x1, y0, y1) = (0.0, 1.0, 0.0, 1.0);
+    }
+    if x1 - x0 < 1e-12 {
+        x1 = x0 + 1.0;
+    }
+    if y1 - y0 < 1e-12 {
+        y1 = y0 + 1.0;
+    }
+    let pad = 0.05 * (y1 - y0);
+    let (y0, y1) = (y0 - pad, y1 + pad);
+    let pw = w - ml - mr;
+    let ph = h - mt - mb;
+    let sx = |x: f64| ml + (x - x0) / (x1 - x0) * pw;
+    let sy = |y: f64| mt + ph - (y - y0) / (y1 - y0) * ph;
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" viewBox="0 0 {w} {h}" font-family="sans-serif" font-size="12">"#
+    );
+    let _ = writeln!(s, r#"<rect width="{w}" height="{h}" fill="white"/>"#);
+    let _ = writeln!(
+        s,
+        r#"<text x="{}" y="22" font-size="15" text-anchor="middle">{}</text>"#,
+        ml + pw / 2.0,
+        escape(title)
+    );
+    let _ = writeln!(
+        s,
+        r#"<rect x="{ml}" y="{mt}" width="{pw}" height="{ph}" fill="none" stroke="black"/>"#
+    );
+    for t in nice_ticks(x0, x1, 8) {
+        let x = sx(t);
+        let _ = writeln!(
+            s,
+            r##"<line x1="{x:.1}" y1="{}" x2="{x:.1}" y2="{}" stroke="#ddd"/>"##,
+            mt,
+            mt + ph
+        );
+        let _ = writeln!(
+            s,
+            r#"<text x="{x:.1}" y="{}" text-anchor="middle">{}</text>"#,
+            mt + ph + 16.0,
+            fmt_tick(t)
+        );
+    }
+    for t in nice_ticks(y0, y1, 6) {
+        let y = sy(t);
+        let _ = writeln!(
+            s,
+            r##"<line x1="{ml}" y1="{y:.1}" x2="{}" y2="{y:.1}" stroke="#ddd"/>"##,
+            ml + pw
+        );
+        let _ = writeln!(
+            s,
+            r#"<text x="{}" y="{:.1}" text-anchor="end">{}</text>"#,
+            ml - 6.0,
+            y + 4.0,
+            fmt_tick(t)
+        );
+    }
+    let _ = writeln!(
+        s,
+        r#"<text x="{}" y="{}" text-anchor="middle">{}</text>"#,
+        ml + pw / 2.0,
+        h - 18.0,
+        escape(x_label)
+    );
+    let _ = writeln!(
+        s,
+        r#"<text x="20" y="{}" text-anchor="middle" transform="rotate(-90 20 {})">{}</text>"#,
+        mt + ph / 2.0,
+        mt + ph / 2.0,
+        escape(y_label)
+    );
+    for (k, se) in series.iter().enumerate() {
+        let pts: Vec<(f64, f64)> = se
+            .points
+            .iter()
+            .copied()
+            .filter(|p| p.0.is_finite() && p.1.is_finite())
+            .collect();
+        if se.markers {
+            for (x, y) in &pts {
+                let _ = writeln!(
+                    s,
+                    r#"<circle cx="{:.1}" cy="{:.1}" r="4" fill="none" stroke="{}" stroke-width="1.5"/>"#,
+                    sx(*x),
+                    sy(*y),
+                    se.colour
+                );
+            }
+        } else if !pts.is_empty() {
+            let d: Vec<String> = pts
+                .iter()
+                .map(|(x, y)| format!("{:.1},{:.1}", sx(*x), sy(*y)))
+                .collect();
+            let _ = writeln!(
+                s,
+                r#"<polyline fill="none" stroke="{}" stroke-width="1.8" points="{}"/>"#,
+                se.colour,
+                d.join(" ")
+            );
+        }
+        let ly = mt + 14.0 + 20.0 * k as f64;
+        let lx = ml + pw + 14.0;
+        if se.markers {
+            let _ = writeln!(
+                s,
+                r#"<circle cx="{}" cy="{}" r="4" fill="none" stroke="{}" stroke-width="1.5"/>"#,
+                lx + 10.0,
+                ly - 4.0,
+                se.colour
+            );
+        } else {
+            let _ = writeln!(
+                s,
+                r#"<line x1="{lx}" y1="{}" x2="{}" y2="{}" stroke="{}" stroke-width="2"/>"#,
+                ly - 4.0,
+                lx + 20.0,
+                ly - 4.0,
+                se.colour
+            );
+        }
+        let _ = writeln!(
+            s,
+            r#"<text x="{}" y="{ly}">{}</text>"#,
+            lx + 26.0,
+            escape(&se.label)
+        );
+    }
+    s.push_str("</svg>\n");
+    s
+}
+
+fn fmt_tick(t: f64) -> String {
+    if t == 0.0 {
+        "0".into()
+    } else if t.abs() < 1e-3 || t.abs() >= 1e5 {
+        format!("{t:.1e}")
+    } else {
+        let s = format!("{t:.4}");
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn chart_has_series_labels_and_points() {
+        let s = chart(
+            "t",
+            "tau (-)",
+            "H/L (-)",
+            &[Series {
+                label: "a<b".into(),
+                points: vec![(0.0, 1.0), (1.0, 2.0)],
+                markers: false,
+                colour: colour(0),
+            }],
+        );
+        assert!(
+            s.starts_with("<svg")
+                && s.contains("polyline")
+                && s.contains("a&lt;b")
+                && s.contains("H/L (-)")
+        );
+        let ticks = nice_ticks(0.0, 1.0, 5);
+        assert_eq!(ticks.first(), Some(&0.0));
+        assert!((ticks.last().unwrap() - 1.0).abs() < 1e-12);
+    }
+}

@@ -1,0 +1,252 @@
+//! Search acceptance tests: kill and resume, and impossible search spaces.
+
+use std::path::Path;
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_sloshing-opt"))
+}
+
+const BASE: &str = r#"
+name = "tiny"
+[tank]
+length = 0.37
+height = 0.14
+width = 0.30
+fill = 0.25
+[excitation]
+acceleration = 1.6
+duration = 1.0
+end_time = 0.25
+[resolution]
+dx = 0.01
+dim = 2
+"#;
+
+fn search_text(extra_space: &str) -> String {
+    format!(
+        r#"
+name = "tiny"
+base = "base.toml"
+method = "particle-swarm"
+budget = 4
+seed = 3
+swarm_size = 2
+verify_top = 2
+[space]
+count = [1, 2]
+height = [0.3, 1.0]
+holes = 0
+hole_length = 0.05
+hole_height = 0.02
+hole_centre_height = 0.02
+thickness = 0.02
+{extra_space}
+[objective]
+volume_weight = 0.5
+[screening]
+dx = 0.01
+dim = 2
+[verification]
+dx = 0.008
+dim = 2
+"#
+    )
+}
+
+fn setup(dir: &Path, search: &str) -> std::path::PathBuf {
+    std::fs::write(dir.join("base.toml"), BASE).unwrap();
+    let f = dir.join("search.toml");
+    std::fs::write(&f, search).unwrap();
+    f
+}
+
+fn rows(csv: &Path) -> Vec<Vec<String>> {
+    let text = std::fs::read_to_string(csv).unwrap();
+    text.lines()
+        .skip(1)
+        .map(sloshing_opt::search::split_csv)
+        .collect()
+}
+
+/// Acceptance 3: kill -9 after the first finished candidate, resume, and compare with an
+/// uninterrupted run: no duplicate, the budget respected, the same rows.
+#[test]
+fn killed_search_resumes_without_duplicates() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = setup(dir.path(), &search_text(""));
+    let out = dir.path().join("interrupted");
+    let mut child = bin()
+        .arg("search")
+        .arg(&file)
+        .arg("--quiet")
+        .arg("--out")
+        .arg(&out)
+        .spawn()
+        .unwrap();
+    let csv = out.join("evaluations.csv");
+    let t0 = Instant::now();
+    loop {
+        if csv.exists()
+            && std::fs::read_to_string(&csv)
+                .unwrap()
+                .contains(",candidate,")
+        {
+            break;
+        }
+        assert!(
+            t0.elapsed() < Duration::from_secs(300),
+            "no candidate finished"
+        );
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "search ended before it could be interrupted"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    child.kill().unwrap(); // SIGKILL
+    child.wait().unwrap();
+    let before = rows(&csv);
+    // a second run without --resume refuses to overwrite
+    let o = bin()
+        .arg("search")
+        .arg(&file)
+        .arg("--quiet")
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--resume"));
+    let st = bin()
+        .arg("search")
+        .arg(&file)
+        .arg("--quiet")
+        .arg("--resume")
+        .arg("--out")
+        .arg(&out)
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let after = rows(&csv);
+    // every row written before the kill is still there, unchanged
+    for (a, b) in before.iter().zip(&after) {
+        assert_eq!(a[..22], b[..22], "a finished row changed on resume");
+    }
+    // no duplicate evaluation (same role class and geometry key)
+    assert!(
+        after.iter().all(|r| r.len() == 28),
+        "every row has the 28 columns"
+    );
+    let key = |r: &Vec<String>| (r[1] == "verification", r[26].clone());
+    let mut keys: Vec<_> = after.iter().map(key).collect();
+    keys.sort();
+    let n = keys.len();
+    keys.dedup();
+    assert_eq!(keys.len(), n, "duplicate evaluations after resume");
+    let ran = after
+        .iter()
+        .filter(|r| r[1] == "candidate" && r[21] != "refused")
+        .count();
+    assert!(ran <= 4, "budget 4 exceeded: {ran} candidate runs");
+    // the same final result as an uninterrupted run
+    let full = dir.path().join("full");
+    let st = bin()
+        .arg("search")
+        .arg(&file)
+        .arg("--quiet")
+        .arg("--out")
+        .arg(&full)
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let fresh = rows(&full.join("evaluations.csv"));
+    assert_eq!(fresh.len(), after.len());
+    for (a, b) in fresh.iter().zip(&after) {
+        // all but wall_seconds (column 25)
+        assert_eq!(a[..25], b[..25]);
+    }
+    for f in [
+        "pareto.csv",
+        "best.toml",
+        "best.vtk",
+        "report.md",
+        "hl_curves.svg",
+        "pareto.svg",
+    ] {
+        assert!(out.join(f).exists(), "{f} missing");
+    }
+    // best.toml runs with eval
+    let o = bin()
+        .args(["eval", "--quiet", "--end-time", "0.02", "--out"])
+        .arg(dir.path().join("b"))
+        .arg(out.join("best.toml"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+/// Acceptance 4: impossible ranges are refused before any evaluation, naming the key.
+#[test]
+fn impossible_search_space_is_refused_by_key() {
+    for (space, key) in [
+        ("height = [0.9, 0.3]", "space.height"),
+        (
+            "hole_height = [0.5, 0.6]\nholes = [1, 2]",
+            "space.hole_height",
+        ),
+        ("count = [2.5, 3]", "space.count"),
+    ] {
+        let dir = tempfile::tempdir().unwrap();
+        let mut text = search_text("");
+        for line in space.lines() {
+            let k = line.split('=').next().unwrap().trim();
+            let start = text.find(&format!("\n{k} =")).unwrap() + 1;
+            let end = start + text[start..].find('\n').unwrap();
+            text.replace_range(start..end, line);
+        }
+        let file = setup(dir.path(), &text);
+        let out = dir.path().join("out");
+        let o = bin()
+            .arg("search")
+            .arg(&file)
+            .arg("--quiet")
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{key}: {err}");
+        assert!(err.contains(key), "{key} not named: {err}");
+        assert!(!out.exists(), "{key}: results written for a refused search");
+    }
+}
+
+/// Nelder-Mead inside the enumeration of the integer variables runs and spends its budget.
+#[test]
+fn nelder_mead_search_spends_its_budget() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = search_text("").replace("method = \"particle-swarm\"", "method = \"nelder-mead\"");
+    let file = setup(dir.path(), &text);
+    let out = dir.path().join("nm");
+    let st = bin()
+        .arg("search")
+        .arg(&file)
+        .arg("--quiet")
+        .arg("--out")
+        .arg(&out)
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let rows = rows(&out.join("evaluations.csv"));
+    let ran: Vec<_> = rows
+        .iter()
+        .filter(|r| r[1] == "candidate" && r[21] == "ok")
+        .collect();
+    assert_eq!(ran.len(), 4, "budget 4");
+    // both integer values of the count range were explored
+    assert!(ran.iter().any(|r| r[3] == "1") && ran.iter().any(|r| r[3] == "2"));
+    let report = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(report.contains("Ranked candidates") && report.contains("Verification"));
+}
