@@ -38,6 +38,22 @@ pub enum Command {
     /// Run one design and export all particles at the instant of peak H/L as a legacy .vtk file
     /// for ParaView (walls and baffles with an `id` field, the liquid with velocity and pressure).
     Export(ExportArgs),
+    /// Print what an LS-DYNA keyword file holds: particles per part, total mass, bounding box,
+    /// smoothing-length settings, symmetry planes, initial velocities, warnings.
+    Kfile(KfileArgs),
+}
+
+/// Arguments of `kfile`.
+#[derive(clap::Args, Debug)]
+pub struct KfileArgs {
+    /// The keyword file (.k).
+    pub file: PathBuf,
+    /// Unit system of the file: m-kg-s, mm-ms-kg or mm-s-tonne.
+    #[arg(long, default_value = "m-kg-s")]
+    pub units: String,
+    /// Extra directories to search for *INCLUDE files (repeatable).
+    #[arg(long = "include-path")]
+    pub include_path: Vec<PathBuf>,
 }
 
 /// Arguments of `search`.
@@ -131,6 +147,7 @@ pub fn run(cli: Cli) -> i32 {
         Command::Eval(args) => with_threads(args.threads, || eval_cmd(&args)),
         Command::Search(args) => with_threads(args.threads, || search_cmd(&args)),
         Command::Export(args) => with_threads(args.threads, || export_cmd(&args)),
+        Command::Kfile(args) => kfile_cmd(&args),
     }
 }
 
@@ -327,6 +344,37 @@ fn export_cmd(args: &ExportArgs) -> i32 {
         Err(EvalError::Io(e)) => {
             eprintln!("error: {e}");
             EXIT_IO
+        }
+    }
+}
+
+/// Parse a unit-system name.
+pub fn parse_units(s: &str) -> Result<crate::kfile::Units, String> {
+    use crate::kfile::Units;
+    match s {
+        "m-kg-s" => Ok(Units::MKgS),
+        "mm-ms-kg" => Ok(Units::MmMsKg),
+        "mm-s-tonne" => Ok(Units::MmSTonne),
+        _ => Err(format!("--units {s}: use m-kg-s, mm-ms-kg or mm-s-tonne")),
+    }
+}
+
+fn kfile_cmd(args: &KfileArgs) -> i32 {
+    let units = match parse_units(&args.units) {
+        Ok(u) => u,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return EXIT_INPUT;
+        }
+    };
+    match crate::kfile::read(&args.file, units, &args.include_path) {
+        Ok(k) => {
+            print!("{}", k.summary());
+            EXIT_OK
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            EXIT_INPUT
         }
     }
 }

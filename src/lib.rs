@@ -15,6 +15,7 @@ pub mod gauge;
 pub mod generator;
 pub mod io_util;
 pub mod kernel;
+pub mod kfile;
 pub mod neighborhood_search;
 pub mod particles;
 pub mod plot;

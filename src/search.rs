@@ -743,7 +743,8 @@ impl<'a> Evaluator<'a> {
                 );
             }
             Ok(_) => {
-                if role == "candidate" && self.candidates_done >= self.limit.min(self.search.budget) {
+                if role == "candidate" && self.candidates_done >= self.limit.min(self.search.budget)
+                {
                     return Err(EvalStop::Budget);
                 }
                 let opts = RunOptions {
@@ -1069,7 +1070,11 @@ pub fn run_search(path: &Path, opts: &SearchOptions) -> Result<SearchResult, Sea
             let n_combos = combos.len();
             for (k, (c, h)) in combos.into_iter().enumerate() {
                 // each combination may spend up to its share; the last one takes what is left
-                ev.borrow_mut().limit = if k + 1 == n_combos { search.budget } else { share * (k + 1) };
+                ev.borrow_mut().limit = if k + 1 == n_combos {
+                    search.budget
+                } else {
+                    share * (k + 1)
+                };
                 let mut t = template;
                 t[0] = c as f64;
                 t[2] = h as f64;

@@ -1,0 +1,1065 @@
+//! LS-DYNA keyword (`.k`) reader for SPH models, following the rules collected in
+//! `shared/kfiles/FORMAT_RULES.md`: fixed columns (never split on whitespace), comma free format,
+//! long and I10 formats (`*KEYWORD LONG=Y`, per-keyword `+`, `-`, `%`), `$` comments anywhere,
+//! blank fields as defaults, `_TITLE` lines, Fortran numbers (`1.00000+4`, `5.-2`, `D`
+//! exponents), `*PARAMETER` with `&name` / `-&name`, nested `*INCLUDE` and `*INCLUDE_PATH`, and
+//! everything after `*END` ignored. The reader never panics; errors name the file and line.
+//!
+//! The format has no units: [`Units`] converts to SI.
+
+#![allow(clippy::needless_range_loop)]
+
+use serde::{Deserialize, Serialize};
+use std::collections::{BTreeMap, HashMap};
+use std::path::{Path, PathBuf};
+
+/// Unit system of a keyword file.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+pub enum Units {
+    /// metre, kilogram, second
+    #[default]
+    #[serde(rename = "m-kg-s")]
+    MKgS,
+    /// millimetre, millisecond, kilogram
+    #[serde(rename = "mm-ms-kg")]
+    MmMsKg,
+    /// millimetre, second, tonne
+    #[serde(rename = "mm-s-tonne")]
+    MmSTonne,
+}
+
+impl Units {
+    /// (length, time, mass) in m, s, kg.
+    pub fn factors(self) -> (f64, f64, f64) {
+        match self {
+            Units::MKgS => (1.0, 1.0, 1.0),
+            Units::MmMsKg => (1e-3, 1e-3, 1.0),
+            Units::MmSTonne => (1e-3, 1.0, 1e3),
+        }
+    }
+}
+
+/// A reader error: file, line, what was expected.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{file}:{line}: {message}")]
+pub struct KError {
+    /// the file
+    pub file: String,
+    /// 1-based line (0 when not tied to a line)
+    pub line: usize,
+    /// what is wrong and what was expected
+    pub message: String,
+}
+
+/// One SPH particle (SI units).
+#[derive(Clone, Debug, PartialEq)]
+pub struct KParticle {
+    /// node / element id
+    pub nid: i64,
+    /// part id
+    pub pid: i64,
+    /// mass (kg)
+    pub mass: f64,
+    /// position (m)
+    pub pos: [f64; 3],
+    /// initial velocity (m/s)
+    pub vel: [f64; 3],
+}
+
+/// A part with its section and material settings.
+#[derive(Clone, Debug, PartialEq, Default)]
+pub struct KPart {
+    /// heading line
+    pub heading: String,
+    /// section id
+    pub secid: i64,
+    /// material id
+    pub mid: i64,
+    /// smoothing-length ratio CSLH (None: default 1.2)
+    pub cslh: Option<f64>,
+    /// HMIN, HMAX scale factors
+    pub hmin_hmax: (f64, f64),
+    /// rest density RO (kg/m^3) of the material
+    pub rho: Option<f64>,
+}
+
+/// What a keyword file holds (SI units).
+#[derive(Clone, Debug, Default)]
+pub struct KFile {
+    /// SPH particles in file order
+    pub particles: Vec<KParticle>,
+    /// parts by id
+    pub parts: BTreeMap<i64, KPart>,
+    /// symmetry planes as (point, unit normal into the body)
+    pub symmetry_planes: Vec<([f64; 3], [f64; 3])>,
+    /// gravity magnitude (m/s^2) acting in -z from *LOAD_BODY_Z (curve value at t = 0 times SF)
+    pub gravity: Option<f64>,
+    /// mesh nodes that are not SPH particles (skipped)
+    pub mesh_nodes: usize,
+    /// warnings, each naming the keyword and the line
+    pub warnings: Vec<String>,
+    /// files read (the master first)
+    pub files: Vec<PathBuf>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Format {
+    Standard,
+    Long,
+    I10,
+}
+
+/// A data line with its origin.
+#[derive(Clone, Debug)]
+struct Line {
+    text: String,
+    file: usize,
+    line: usize,
+    format: Format,
+}
+
+struct Reader {
+    files: Vec<PathBuf>,
+    include_paths: Vec<PathBuf>,
+    master_dir: PathBuf,
+    lines: Vec<Line>,
+    depth: usize,
+}
+
+impl Reader {
+    fn err(&self, file: usize, line: usize, message: impl Into<String>) -> KError {
+        KError {
+            file: self
+                .files
+                .get(file)
+                .map(|p| p.display().to_string())
+                .unwrap_or_default(),
+            line,
+            message: message.into(),
+        }
+    }
+
+    fn resolve(&self, name: &str, from: &Path) -> Option<PathBuf> {
+        let p = Path::new(name);
+        if p.is_absolute() {
+            return p.exists().then(|| p.to_path_buf());
+        }
+        let mut dirs = vec![self.master_dir.clone()];
+        if let Some(d) = from.parent() {
+            dirs.push(d.to_path_buf());
+        }
+        dirs.extend(self.include_paths.iter().cloned());
+        dirs.into_iter().map(|d| d.join(p)).find(|c| c.is_file())
+    }
+
+    /// Read a file's lines into self.lines, expanding includes; stops at *END.
+    fn read(&mut self, path: &Path, inherited: Format, master: bool) -> Result<Format, KError> {
+        if self.depth > 20 {
+            return Err(self.err(
+                self.files.len().saturating_sub(1),
+                0,
+                "includes nested more than 20 deep (a cycle?)",
+            ));
+        }
+        let bytes = std::fs::read(path).map_err(|e| KError {
+            file: path.display().to_string(),
+            line: 0,
+            message: format!("cannot read: {e}"),
+        })?;
+        let text = String::from_utf8_lossy(&bytes).into_owned();
+        let fid = self.files.len();
+        self.files.push(path.to_path_buf());
+        let mut deck_format = inherited;
+        let raw: Vec<&str> = text.lines().collect();
+        let mut k = 0;
+        let mut block_format = deck_format;
+        while k < raw.len() {
+            let l = raw[k].trim_end_matches('\r');
+            let lineno = k + 1;
+            k += 1;
+            if l.starts_with('$') {
+                continue;
+            }
+            if let Some(rest) = l.strip_prefix('*') {
+                let mut toks = rest.split_whitespace();
+                let name = toks.next().unwrap_or("").to_ascii_uppercase();
+                let extra: Vec<String> = toks.map(|t| t.to_ascii_uppercase()).collect();
+                if name == "END" {
+                    return Ok(deck_format);
+                }
+                if name == "KEYWORD" {
+                    // LONG= and I10= on the master's *KEYWORD set the deck format; an include's own
+                    // *KEYWORD does not change it (LS-DYNA ignores long= there)
+                    if master {
+                        for t in &extra {
+                            match t.as_str() {
+                                "LONG=Y" => deck_format = Format::Long,
+                                "LONG=S" => deck_format = Format::Standard,
+                                "I10=Y" => deck_format = Format::I10,
+                                _ => {}
+                            }
+                        }
+                    }
+                    block_format = deck_format;
+                    continue;
+                }
+                block_format = match extra.last().map(String::as_str) {
+                    Some("+") => Format::Long,
+                    Some("-") => Format::Standard,
+                    Some("%") => Format::I10,
+                    _ => deck_format,
+                };
+                if name.starts_with("INCLUDE_PATH") {
+                    // following lines are directories
+                    while k < raw.len() && !raw[k].starts_with('*') {
+                        let d = raw[k].trim();
+                        k += 1;
+                        if d.is_empty() || d.starts_with('$') {
+                            continue;
+                        }
+                        let base = path.parent().unwrap_or(Path::new("."));
+                        self.include_paths.push(if Path::new(d).is_absolute() {
+                            PathBuf::from(d)
+                        } else {
+                            base.join(d)
+                        });
+                    }
+                    continue;
+                }
+                if name == "INCLUDE" {
+                    // the file name, continued with a trailing " +" on up to 3 lines
+                    let mut fname = String::new();
+                    let mut n = 0;
+                    let mut name_line = lineno;
+                    while k < raw.len() {
+                        let d = raw[k].trim_end_matches('\r');
+                        k += 1;
+                        if d.starts_with('$') {
+                            continue;
+                        }
+                        if d.starts_with('*') {
+                            k -= 1;
+                            break;
+                        }
+                        name_line = k;
+                        n += 1;
+                        if let Some(s) = d.strip_suffix(" +") {
+                            fname.push_str(s.trim_start());
+                            if n < 3 {
+                                continue;
+                            }
+                        } else {
+                            fname.push_str(d.trim());
+                        }
+                        break;
+                    }
+                    let fname = fname.trim().to_string();
+                    if fname.is_empty() {
+                        return Err(self.err(
+                            fid,
+                            lineno,
+                            "*INCLUDE without a file name on the next line",
+                        ));
+                    }
+                    let Some(p) = self.resolve(&fname, path) else {
+                        let mut dirs = vec![self.master_dir.display().to_string()];
+                        dirs.extend(self.include_paths.iter().map(|d| d.display().to_string()));
+                        return Err(self.err(
+                            fid,
+                            name_line,
+                            format!("*INCLUDE {fname}: file not found in {} (add the directory with *INCLUDE_PATH or include_paths)", dirs.join(", ")),
+                        ));
+                    };
+                    self.depth += 1;
+                    self.read(&p, block_format, false)?;
+                    self.depth -= 1;
+                    continue;
+                }
+            }
+            self.lines.push(Line {
+                text: l.to_string(),
+                file: fid,
+                line: lineno,
+                format: block_format,
+            });
+        }
+        Ok(deck_format)
+    }
+}
+
+/// Field widths of a card in standard format; long and I10 formats are derived from them.
+fn widths(base: &[usize], f: Format) -> Vec<usize> {
+    base.iter()
+        .map(|&w| match f {
+            Format::Standard => w,
+            Format::Long => w.max(20),
+            Format::I10 => w.max(10),
+        })
+        .collect()
+}
+
+/// Split a data line into fields: comma free format, else fixed columns. None = blank.
+fn split(line: &Line, base: &[usize]) -> Result<Vec<Option<String>>, String> {
+    let t = &line.text;
+    if t.contains(',') {
+        return Ok(t
+            .split(',')
+            .map(|s| {
+                let s = s.trim();
+                (!s.is_empty()).then(|| s.to_string())
+            })
+            .collect());
+    }
+    if t.contains('\t') {
+        return Err("a TAB in a fixed-format data line: fields are read by column, so replace tabs by spaces".into());
+    }
+    let chars: Vec<char> = t.chars().collect();
+    let mut out = Vec::new();
+    let mut pos = 0;
+    for w in widths(base, line.format) {
+        let end = (pos + w).min(chars.len());
+        let s: String = if pos < chars.len() {
+            chars[pos..end].iter().collect()
+        } else {
+            String::new()
+        };
+        let s = s.trim().to_string();
+        out.push((!s.is_empty()).then_some(s));
+        pos += w;
+    }
+    // LS-PrePost writes the last field of some cards wider than the manual (NEND in 33-42):
+    // keep a trailing token beyond the last column as part of the last field
+    if pos < chars.len() {
+        let tail: String = chars[pos..].iter().collect();
+        let tail = tail.trim();
+        if !tail.is_empty() {
+            if let Some(last) = out.last_mut() {
+                let joined = format!("{}{}", last.clone().unwrap_or_default(), tail);
+                *last = Some(joined.trim().to_string());
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// Parse a real: Fortran exponents (`1.25-4`, `5.-2`, `1.0D+4`) and `&name` / `-&name`.
+fn real(s: &str, params: &HashMap<String, f64>) -> Result<f64, String> {
+    let s = s.trim();
+    if let Some(name) = s.strip_prefix("-&") {
+        return params
+            .get(name)
+            .map(|v| -v)
+            .ok_or_else(|| format!("unknown parameter &{name}"));
+    }
+    if let Some(name) = s.strip_prefix('&') {
+        return params
+            .get(name)
+            .copied()
+            .ok_or_else(|| format!("unknown parameter &{name}"));
+    }
+    let mut t: String = s.replace(['D', 'd'], "e");
+    if t.parse::<f64>().is_err() {
+        // a sign after the mantissa without an E is an exponent
+        let b = t.as_bytes();
+        if let Some(i) = (1..b.len())
+            .rev()
+            .find(|&i| (b[i] == b'+' || b[i] == b'-') && !matches!(b[i - 1], b'e' | b'E'))
+        {
+            t.insert(i, 'e');
+        }
+    }
+    let v: f64 = t.parse().map_err(|_| format!("'{s}' is not a number"))?;
+    if v.is_finite() {
+        Ok(v)
+    } else {
+        Err(format!("'{s}' is not a finite number"))
+    }
+}
+
+fn int(s: &str, params: &HashMap<String, f64>) -> Result<i64, String> {
+    let v = real(s, params)?;
+    if v.fract() != 0.0 || v.abs() > 9.0e18 {
+        return Err(format!("'{s}' is not an integer"));
+    }
+    Ok(v as i64)
+}
+
+/// Read a keyword file with extra include directories, converting to SI with `units`.
+pub fn read(path: &Path, units: Units, include_paths: &[PathBuf]) -> Result<KFile, KError> {
+    let mut r = Reader {
+        files: Vec::new(),
+        include_paths: include_paths.to_vec(),
+        master_dir: path
+            .parent()
+            .map(Path::to_path_buf)
+            .unwrap_or_else(|| PathBuf::from(".")),
+        lines: Vec::new(),
+        depth: 0,
+    };
+    r.read(path, Format::Standard, true)?;
+    parse(r, units)
+}
+
+struct Elem {
+    nid: i64,
+    pid: i64,
+    mass: f64,
+    is_volume: bool,
+    line: (usize, usize),
+}
+
+fn parse(r: Reader, units: Units) -> Result<KFile, KError> {
+    let (lf, tf, mf) = units.factors();
+    let mut out = KFile {
+        files: r.files.clone(),
+        ..Default::default()
+    };
+    let mut params: HashMap<String, f64> = HashMap::new();
+    let mut nodes: HashMap<i64, [f64; 3]> = HashMap::new();
+    let mut elems: Vec<Elem> = Vec::new();
+    let mut sections: HashMap<i64, (Option<f64>, f64, f64)> = HashMap::new();
+    let mut mats: HashMap<i64, f64> = HashMap::new();
+    let mut node_vel: Vec<(i64, [f64; 3])> = Vec::new();
+    let mut box_vel: Vec<(i64, [f64; 3], (usize, usize))> = Vec::new();
+    let mut boxes: HashMap<i64, [f64; 6]> = HashMap::new();
+    let mut curves: HashMap<i64, f64> = HashMap::new();
+    let mut load_z: Option<(i64, f64, (usize, usize))> = None;
+    let mut warned: HashMap<String, ()> = HashMap::new();
+    let mut mesh_gen = false;
+
+    // group lines into blocks: a keyword line and its data lines
+    let mut i = 0;
+    let lines = &r.lines;
+    while i < lines.len() {
+        let kl = &lines[i];
+        i += 1;
+        let Some(rest) = kl.text.strip_prefix('*') else {
+            // data before the first keyword (not after *KEYWORD, which is dropped): ignore blanks
+            if !kl.text.trim().is_empty() {
+                out.warnings.push(format!(
+                    "{}:{}: data line outside any keyword ignored",
+                    r.files[kl.file].display(),
+                    kl.line
+                ));
+            }
+            continue;
+        };
+        let name = rest
+            .split_whitespace()
+            .next()
+            .unwrap_or("")
+            .to_ascii_uppercase();
+        let start = i;
+        while i < lines.len() && !lines[i].text.starts_with('*') {
+            i += 1;
+        }
+        // data lines of the block; blank lines inside cards are skipped except where a heading
+        // line is expected (handled by `heading_first`)
+        let block: Vec<&Line> = lines[start..i].iter().collect();
+        let loc = |l: &Line| (l.file, l.line);
+        let e = |l: &Line, m: String| r.err(l.file, l.line, format!("*{name}: {m}"));
+        let title = name.ends_with("_TITLE");
+        let base_name = name.trim_end_matches("_TITLE").to_string();
+        let data: Vec<&Line> = block
+            .iter()
+            .copied()
+            .filter(|l| !l.text.trim().is_empty())
+            .collect();
+        let fields = |l: &Line, w: &[usize]| split(l, w).map_err(|m| e(l, m));
+        match base_name.as_str() {
+            "TITLE" => {}
+            "PARAMETER" => {
+                for l in &data {
+                    let f = fields(l, &[10, 10, 10, 10, 10, 10, 10, 10])?;
+                    for pair in f.chunks(2) {
+                        let Some(n) = pair[0].as_deref() else {
+                            continue;
+                        };
+                        let (ty, nm) = n.split_at(1);
+                        let nm = nm.trim().to_string();
+                        let v = pair.get(1).cloned().flatten().unwrap_or_default();
+                        match ty.to_ascii_uppercase().as_str() {
+                            "R" | "I" => {
+                                let x = real(&v, &params)
+                                    .map_err(|m| e(l, format!("parameter {nm}: {m}")))?;
+                                params.insert(nm, x);
+                            }
+                            "C" => {
+                                warned.entry(format!("*PARAMETER C {nm}")).or_insert_with(|| {
+                                    out.warnings.push(format!("{}:{}: *PARAMETER {nm}: character parameters are not used", r.files[l.file].display(), l.line));
+                                });
+                            }
+                            _ => return Err(e(
+                                l,
+                                format!(
+                                    "parameter '{n}': the name must start with its type R, I or C"
+                                ),
+                            )),
+                        }
+                    }
+                }
+            }
+            "NODE" => {
+                for l in &data {
+                    let f = fields(l, &[8, 16, 16, 16, 8, 8])?;
+                    let Some(id) = f.first().cloned().flatten() else {
+                        continue;
+                    };
+                    let id = int(&id, &params).map_err(|m| e(l, format!("NID: {m}")))?;
+                    let mut x = [0.0; 3];
+                    for a in 0..3 {
+                        if let Some(Some(s)) = f.get(1 + a) {
+                            x[a] = real(s, &params)
+                                .map_err(|m| e(l, format!("{}: {m}", ["X", "Y", "Z"][a])))?
+                                * lf;
+                        }
+                    }
+                    nodes.insert(id, x);
+                }
+            }
+            "ELEMENT_SPH" | "ELEMENT_SPH_VOLUME" => {
+                let vol = base_name.ends_with("VOLUME");
+                for l in &data {
+                    let f = fields(l, &[8, 8, 16, 10])?;
+                    let Some(id) = f.first().cloned().flatten() else {
+                        continue;
+                    };
+                    let nid = int(&id, &params).map_err(|m| e(l, format!("NID: {m}")))?;
+                    let pid = match f.get(1).cloned().flatten() {
+                        Some(s) => int(&s, &params).map_err(|m| e(l, format!("PID: {m}")))?,
+                        None => 0,
+                    };
+                    let mass = match f.get(2).cloned().flatten() {
+                        Some(s) => real(&s, &params).map_err(|m| e(l, format!("MASS: {m}")))?,
+                        None => 0.0,
+                    };
+                    let nend = match f.get(3).cloned().flatten() {
+                        Some(s) => int(&s, &params).map_err(|m| e(l, format!("NEND: {m}")))?,
+                        None => 0,
+                    };
+                    let last = if nend > nid { nend } else { nid };
+                    if last - nid > 50_000_000 {
+                        return Err(e(
+                            l,
+                            format!("NEND = {nend} generates more than 5e7 particles"),
+                        ));
+                    }
+                    for n in nid..=last {
+                        elems.push(Elem {
+                            nid: n,
+                            pid,
+                            mass: mass.abs(),
+                            is_volume: vol || mass < 0.0,
+                            line: loc(l),
+                        });
+                    }
+                }
+            }
+            "PART" => {
+                // heading line, then the card; repeated pairs allowed
+                let mut blk = block.clone();
+                while blk.last().is_some_and(|l| l.text.trim().is_empty()) {
+                    blk.pop();
+                }
+                let block = blk;
+                let mut k = 0;
+                while k < block.len() {
+                    let heading = block[k].text.trim().to_string();
+                    let Some(card) = block.get(k + 1) else {
+                        return Err(e(
+                            block[k],
+                            "a *PART needs a heading line and a card (PID SECID MID ...)".into(),
+                        ));
+                    };
+                    let f = fields(card, &[10, 10, 10, 10, 10, 10, 10, 10])?;
+                    let g = |j: usize| -> Result<i64, KError> {
+                        match f.get(j).cloned().flatten() {
+                            Some(s) => int(&s, &params).map_err(|m| e(card, m)),
+                            None => Ok(0),
+                        }
+                    };
+                    let pid = g(0)?;
+                    out.parts.insert(
+                        pid,
+                        KPart {
+                            heading,
+                            secid: g(1)?,
+                            mid: g(2)?,
+                            ..Default::default()
+                        },
+                    );
+                    k += 2;
+                }
+            }
+            "SECTION_SPH" => {
+                let cards: Vec<&Line> = if title {
+                    block.iter().skip(1).copied().collect()
+                } else {
+                    data.clone()
+                };
+                for l in cards.iter().filter(|l| !l.text.trim().is_empty()) {
+                    let f = fields(l, &[10, 10, 10, 10, 10, 10, 10, 10])?;
+                    let gv = |j: usize| -> Result<Option<f64>, KError> {
+                        f.get(j)
+                            .cloned()
+                            .flatten()
+                            .map(|s| real(&s, &params).map_err(|m| e(l, m)))
+                            .transpose()
+                    };
+                    let Some(secid) = gv(0)? else { continue };
+                    // 0 means the default for CSLH/HMIN/HMAX (Workbench writes 0 everywhere)
+                    let cslh = gv(1)?.filter(|&v| v != 0.0);
+                    let hmin = gv(2)?.filter(|&v| v != 0.0).unwrap_or(0.2);
+                    let hmax = gv(3)?.filter(|&v| v != 0.0).unwrap_or(2.0);
+                    if gv(1)? == Some(0.0) {
+                        out.warnings.push(format!(
+                            "{}:{}: *SECTION_SPH {}: CSLH = 0 read as the default 1.2",
+                            r.files[l.file].display(),
+                            l.line,
+                            secid
+                        ));
+                    }
+                    sections.insert(secid as i64, (cslh, hmin, hmax));
+                }
+            }
+            "MAT_NULL" | "MAT_009" => {
+                let cards: Vec<&Line> = if title {
+                    block.iter().skip(1).copied().collect()
+                } else {
+                    data.clone()
+                };
+                if let Some(l) = cards.iter().find(|l| !l.text.trim().is_empty()) {
+                    let f = fields(l, &[10, 10, 10, 10, 10, 10, 10, 10])?;
+                    let mid = f
+                        .first()
+                        .cloned()
+                        .flatten()
+                        .map(|s| int(&s, &params).map_err(|m| e(l, m)))
+                        .transpose()?
+                        .unwrap_or(0);
+                    let ro = f
+                        .get(1)
+                        .cloned()
+                        .flatten()
+                        .map(|s| real(&s, &params).map_err(|m| e(l, m)))
+                        .transpose()?;
+                    if let Some(ro) = ro {
+                        mats.insert(mid, ro * mf / (lf * lf * lf));
+                    }
+                }
+            }
+            "BOUNDARY_SPH_SYMMETRY_PLANE" => {
+                for l in &data {
+                    let f = fields(l, &[10, 10, 10, 10, 10, 10])?;
+                    let mut v = [0.0; 6];
+                    for (j, x) in v.iter_mut().enumerate() {
+                        if let Some(Some(s)) = f.get(j) {
+                            *x = real(s, &params).map_err(|m| e(l, m))?;
+                        }
+                    }
+                    let n = [v[3] - v[0], v[4] - v[1], v[5] - v[2]];
+                    let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+                    if len == 0.0 {
+                        return Err(e(
+                            l,
+                            "the tail (VTX, VTY, VTZ) and head (VHX, VHY, VHZ) coincide: no normal"
+                                .into(),
+                        ));
+                    }
+                    out.symmetry_planes.push((
+                        [v[0] * lf, v[1] * lf, v[2] * lf],
+                        [n[0] / len, n[1] / len, n[2] / len],
+                    ));
+                }
+            }
+            "INITIAL_VELOCITY_NODE" => {
+                for l in &data {
+                    let f = fields(l, &[10, 10, 10, 10, 10, 10, 10, 10])?;
+                    let Some(id) = f.first().cloned().flatten() else {
+                        continue;
+                    };
+                    let nid = int(&id, &params).map_err(|m| e(l, m))?;
+                    let mut v = [0.0; 3];
+                    for a in 0..3 {
+                        if let Some(Some(s)) = f.get(1 + a) {
+                            v[a] = real(s, &params).map_err(|m| e(l, m))? * lf / tf;
+                        }
+                    }
+                    node_vel.push((nid, v));
+                }
+            }
+            "INITIAL_VELOCITY" => {
+                if data.len() < 2 {
+                    return Err(r.err(
+                        kl.file,
+                        kl.line,
+                        "*INITIAL_VELOCITY needs card 1 (NSID NSIDEX BOXID) and card 2 (VX VY VZ)",
+                    ));
+                }
+                let f1 = fields(data[0], &[10, 10, 10, 10, 10])?;
+                let g = |j: usize| -> Result<i64, KError> {
+                    f1.get(j)
+                        .cloned()
+                        .flatten()
+                        .map(|s| int(&s, &params).map_err(|m| e(data[0], m)))
+                        .transpose()
+                        .map(|x| x.unwrap_or(0))
+                };
+                let (nsid, boxid) = (g(0)?, g(2)?);
+                let f2 = fields(data[1], &[10, 10, 10, 10, 10, 10])?;
+                let mut v = [0.0; 3];
+                for a in 0..3 {
+                    if let Some(Some(s)) = f2.get(a) {
+                        v[a] = real(s, &params).map_err(|m| e(data[1], m))? * lf / tf;
+                    }
+                }
+                if nsid != 0 {
+                    out.warnings.push(format!("{}:{}: *INITIAL_VELOCITY with a node set (NSID = {nsid}) is not supported: velocity not applied", r.files[kl.file].display(), kl.line));
+                } else {
+                    box_vel.push((boxid, v, loc(kl)));
+                }
+            }
+            "DEFINE_BOX" => {
+                let cards: Vec<&Line> = if title {
+                    block.iter().skip(1).copied().collect()
+                } else {
+                    data.clone()
+                };
+                if let Some(l) = cards.iter().find(|l| !l.text.trim().is_empty()) {
+                    let f = fields(l, &[10, 10, 10, 10, 10, 10, 10])?;
+                    let id = f
+                        .first()
+                        .cloned()
+                        .flatten()
+                        .map(|s| int(&s, &params).map_err(|m| e(l, m)))
+                        .transpose()?
+                        .unwrap_or(0);
+                    let mut b = [0.0; 6];
+                    for (j, x) in b.iter_mut().enumerate() {
+                        if let Some(Some(s)) = f.get(1 + j) {
+                            *x = real(s, &params).map_err(|m| e(l, m))? * lf;
+                        }
+                    }
+                    boxes.insert(id, b);
+                }
+            }
+            "LOAD_BODY_Z" => {
+                if let Some(l) = data.first() {
+                    let f = fields(l, &[10, 10, 10, 10, 10, 10, 10])?;
+                    let lcid = f
+                        .first()
+                        .cloned()
+                        .flatten()
+                        .map(|s| int(&s, &params).map_err(|m| e(l, m)))
+                        .transpose()?
+                        .unwrap_or(0);
+                    let sf = f
+                        .get(1)
+                        .cloned()
+                        .flatten()
+                        .map(|s| real(&s, &params).map_err(|m| e(l, m)))
+                        .transpose()?
+                        .unwrap_or(1.0);
+                    load_z = Some((lcid, sf, loc(l)));
+                }
+            }
+            "DEFINE_CURVE" => {
+                let cards: Vec<&Line> = if title {
+                    block
+                        .iter()
+                        .skip(1)
+                        .copied()
+                        .filter(|l| !l.text.trim().is_empty())
+                        .collect()
+                } else {
+                    data.clone()
+                };
+                if let Some(l) = cards.first() {
+                    let f = fields(l, &[10, 10, 10, 10, 10, 10, 10, 10])?;
+                    let gv = |j: usize, d: f64| -> Result<f64, KError> {
+                        f.get(j)
+                            .cloned()
+                            .flatten()
+                            .map(|s| real(&s, &params).map_err(|m| e(l, m)))
+                            .transpose()
+                            .map(|x| x.unwrap_or(d))
+                    };
+                    let lcid = gv(0, 0.0)? as i64;
+                    let sfo = gv(3, 1.0)?;
+                    let offo = gv(5, 0.0)?;
+                    let sfo = if sfo == 0.0 { 1.0 } else { sfo };
+                    // the value at the first abscissa (gravity curves are constant)
+                    if let Some(p) = cards.get(1) {
+                        let pf = fields(p, &[20, 20])?;
+                        let o = pf
+                            .get(1)
+                            .cloned()
+                            .flatten()
+                            .map(|s| real(&s, &params).map_err(|m| e(p, m)))
+                            .transpose()?
+                            .unwrap_or(0.0);
+                        curves.insert(lcid, sfo * (o + offo));
+                    }
+                }
+            }
+            n if n.starts_with("DEFINE_SPH_MESH") => {
+                mesh_gen = true;
+                out.warnings.push(format!(
+                    "{}:{}: *{name} generates SPH particles when LS-DYNA runs; this reader does not generate them",
+                    r.files[kl.file].display(),
+                    kl.line
+                ));
+            }
+            _ => {
+                if warned.insert(name.clone(), ()).is_none() {
+                    out.warnings.push(format!(
+                        "{}:{}: *{name} is not used by this solver (listed once)",
+                        r.files[kl.file].display(),
+                        kl.line
+                    ));
+                }
+            }
+        }
+    }
+
+    // join particles with nodes, parts, sections and materials
+    for p in out.parts.values_mut() {
+        if let Some(&(c, hmin, hmax)) = sections.get(&p.secid) {
+            p.cslh = c;
+            p.hmin_hmax = (hmin, hmax);
+        } else {
+            p.hmin_hmax = (0.2, 2.0);
+        }
+        p.rho = mats.get(&p.mid).copied();
+    }
+    let mut missing_part = std::collections::BTreeSet::new();
+    let mut is_particle = std::collections::HashSet::new();
+    for el in &elems {
+        let Some(&pos) = nodes.get(&el.nid) else {
+            return Err(r.err(
+                el.line.0,
+                el.line.1,
+                format!("*ELEMENT_SPH {}: no *NODE with this id in the deck", el.nid),
+            ));
+        };
+        is_particle.insert(el.nid);
+        let part = out.parts.get(&el.pid);
+        if part.is_none() {
+            missing_part.insert(el.pid);
+        }
+        let mass = if el.is_volume {
+            match part.and_then(|p| p.rho) {
+                Some(rho) => el.mass * lf * lf * lf * rho,
+                None => {
+                    if warned
+                        .insert(format!("volume-rho-{}", el.pid), ())
+                        .is_none()
+                    {
+                        out.warnings.push(format!(
+                            "{}:{}: particle {} of part {} gives a volume but the part has no *MAT_NULL/*MAT_009 density: mass set to 0",
+                            r.files[el.line.0].display(), el.line.1, el.nid, el.pid
+                        ));
+                    }
+                    0.0
+                }
+            }
+        } else {
+            el.mass * mf
+        };
+        out.particles.push(KParticle {
+            nid: el.nid,
+            pid: el.pid,
+            mass,
+            pos,
+            vel: [0.0; 3],
+        });
+    }
+    if !missing_part.is_empty() {
+        let list: Vec<String> = missing_part.iter().take(5).map(|p| p.to_string()).collect();
+        out.warnings.push(format!(
+            "{} part id(s) used by *ELEMENT_SPH have no *PART (e.g. {}{})",
+            missing_part.len(),
+            list.join(", "),
+            if missing_part.len() > 5 { ", ..." } else { "" }
+        ));
+    }
+    if out.particles.iter().any(|p| p.mass == 0.0) {
+        let n = out.particles.iter().filter(|p| p.mass == 0.0).count();
+        out.warnings.push(format!(
+            "{n} particle(s) have zero mass (no MASS field and no volume density)"
+        ));
+    }
+    out.mesh_nodes = nodes.keys().filter(|k| !is_particle.contains(k)).count();
+    let index: HashMap<i64, usize> = out
+        .particles
+        .iter()
+        .enumerate()
+        .map(|(i, p)| (p.nid, i))
+        .collect();
+    for (boxid, v, l) in box_vel {
+        let b = if boxid == 0 {
+            None
+        } else {
+            Some(*boxes.get(&boxid).ok_or_else(|| {
+                r.err(
+                    l.0,
+                    l.1,
+                    format!("*INITIAL_VELOCITY: BOXID {boxid} has no *DEFINE_BOX"),
+                )
+            })?)
+        };
+        for p in out.particles.iter_mut() {
+            let inside =
+                b.is_none_or(|b| (0..3).all(|a| p.pos[a] >= b[2 * a] && p.pos[a] <= b[2 * a + 1]));
+            if inside {
+                p.vel = v;
+            }
+        }
+    }
+    for (nid, v) in node_vel {
+        if let Some(&i) = index.get(&nid) {
+            out.particles[i].vel = v;
+        }
+    }
+    if let Some((lcid, sf, l)) = load_z {
+        let c = curves.get(&lcid).copied().ok_or_else(|| {
+            r.err(
+                l.0,
+                l.1,
+                format!("*LOAD_BODY_Z: curve LCID {lcid} has no *DEFINE_CURVE"),
+            )
+        })?;
+        out.gravity = Some(c * sf * lf / (tf * tf));
+    }
+    if out.particles.is_empty() {
+        out.warnings.push(if mesh_gen {
+            "the file has 0 explicit SPH particles: its particles are generated by *DEFINE_SPH_MESH_* at run time, which this reader does not do".into()
+        } else {
+            "the file has 0 SPH particles (no *ELEMENT_SPH)".into()
+        });
+    }
+    Ok(out)
+}
+
+impl KFile {
+    /// A human-readable summary (`sloshing-opt kfile`).
+    pub fn summary(&self) -> String {
+        use std::fmt::Write;
+        let mut s = String::new();
+        let _ = writeln!(
+            s,
+            "files: {}",
+            self.files
+                .iter()
+                .map(|p| p.display().to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+        let _ = writeln!(
+            s,
+            "SPH particles: {} (mesh nodes skipped: {})",
+            self.particles.len(),
+            self.mesh_nodes
+        );
+        let mut per: BTreeMap<i64, (usize, f64)> = BTreeMap::new();
+        for p in &self.particles {
+            let e = per.entry(p.pid).or_default();
+            e.0 += 1;
+            e.1 += p.mass;
+        }
+        let n_parts = per.len();
+        for (pid, (n, m)) in per.iter().take(12) {
+            let part = self.parts.get(pid);
+            let _ = writeln!(
+                s,
+                "  part {pid}{}: {n} particles, mass {m:.6e} kg, CSLH {}, HMIN/HMAX {}, RO {}",
+                part.map(|p| format!(" \"{}\"", p.heading))
+                    .unwrap_or_else(|| " (no *PART)".into()),
+                part.and_then(|p| p.cslh)
+                    .map(|c| c.to_string())
+                    .unwrap_or_else(|| "1.2 (default)".into()),
+                part.map(|p| format!("{}/{}", p.hmin_hmax.0, p.hmin_hmax.1))
+                    .unwrap_or_else(|| "-".into()),
+                part.and_then(|p| p.rho)
+                    .map(|r| format!("{r} kg/m^3"))
+                    .unwrap_or_else(|| "-".into()),
+            );
+        }
+        if n_parts > 12 {
+            let _ = writeln!(s, "  ... and {} more parts", n_parts - 12);
+        }
+        let total: f64 = self.particles.iter().map(|p| p.mass).sum::<f64>() + 0.0;
+        let _ = writeln!(s, "total mass: {total:.6e} kg");
+        if !self.particles.is_empty() {
+            let mut lo = [f64::INFINITY; 3];
+            let mut hi = [f64::NEG_INFINITY; 3];
+            for p in &self.particles {
+                for a in 0..3 {
+                    lo[a] = lo[a].min(p.pos[a]);
+                    hi[a] = hi[a].max(p.pos[a]);
+                }
+            }
+            let _ = writeln!(s, "bounding box: {lo:?} .. {hi:?} m");
+        }
+        for (p, n) in &self.symmetry_planes {
+            let _ = writeln!(s, "symmetry plane through {p:?} m, normal {n:?}");
+        }
+        let moving = self.particles.iter().filter(|p| p.vel != [0.0; 3]).count();
+        let _ = writeln!(s, "initial velocities: {moving} particle(s) moving");
+        if let Some(v) = self.particles.iter().find(|p| p.vel != [0.0; 3]) {
+            let _ = writeln!(s, "  e.g. particle {}: {:?} m/s", v.nid, v.vel);
+        }
+        let _ = writeln!(
+            s,
+            "gravity: {}",
+            self.gravity
+                .map(|g| format!("{g} m/s^2 along -z (*LOAD_BODY_Z)"))
+                .unwrap_or_else(|| "none in the file".into())
+        );
+        for w in &self.warnings {
+            let _ = writeln!(s, "warning: {w}");
+        }
+        s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fortran_numbers() {
+        let p = HashMap::new();
+        for (s, v) in [
+            ("1.00000+4", 1e4),
+            ("5.-2", 0.05),
+            ("1.25-4", 1.25e-4),
+            ("1.0D+4", 1e4),
+            ("1.25E-04", 1.25e-4),
+            ("0", 0.0),
+            ("-3.5", -3.5),
+            ("-1.1E-17", -1.1e-17),
+        ] {
+            assert!((real(s, &p).unwrap() - v).abs() <= 1e-12 * v.abs(), "{s}");
+        }
+        assert!(real("abc", &p).is_err());
+        assert!(real("1e999", &p).is_err());
+    }
+
+    #[test]
+    fn glued_fixed_fields_are_sliced_by_column() {
+        let l = Line {
+            text: "    1569 6.000000238E-01-1.110223041E-17 0.000000000E+00       3       0".into(),
+            file: 0,
+            line: 1,
+            format: Format::Standard,
+        };
+        let f = split(&l, &[8, 16, 16, 16, 8, 8]).unwrap();
+        let p = HashMap::new();
+        assert_eq!(real(f[1].as_deref().unwrap(), &p).unwrap(), 0.6000000238);
+        assert_eq!(
+            real(f[2].as_deref().unwrap(), &p).unwrap(),
+            -1.110223041e-17
+        );
+    }
+}
