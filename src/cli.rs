@@ -41,6 +41,25 @@ pub enum Command {
     /// Print what an LS-DYNA keyword file holds: particles per part, total mass, bounding box,
     /// smoothing-length settings, symmetry planes, initial velocities, warnings.
     Kfile(KfileArgs),
+    /// Run a general scene: particles from LS-DYNA keyword files and/or boxes, walls, symmetry
+    /// planes, gravity and tank acceleration, probes (probes.csv) and VTK frames.
+    Run(RunArgs),
+}
+
+/// Arguments of `run`.
+#[derive(clap::Args, Debug)]
+pub struct RunArgs {
+    /// The scene file (TOML).
+    pub scene: PathBuf,
+    /// Output folder [default: results/runs/<scene name>].
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Worker threads [default: all cores].
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// No progress output.
+    #[arg(long)]
+    pub quiet: bool,
 }
 
 /// Arguments of `kfile`.
@@ -148,6 +167,7 @@ pub fn run(cli: Cli) -> i32 {
         Command::Search(args) => with_threads(args.threads, || search_cmd(&args)),
         Command::Export(args) => with_threads(args.threads, || export_cmd(&args)),
         Command::Kfile(args) => kfile_cmd(&args),
+        Command::Run(args) => with_threads(args.threads, || run_cmd(&args)),
     }
 }
 
@@ -375,6 +395,46 @@ fn kfile_cmd(args: &KfileArgs) -> i32 {
         Err(e) => {
             eprintln!("error: {e}");
             EXIT_INPUT
+        }
+    }
+}
+
+fn run_cmd(args: &RunArgs) -> i32 {
+    // parse first so a bad scene writes nothing and exits 2
+    let scene = match crate::scene::Scene::from_file(&args.scene) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return EXIT_INPUT;
+        }
+    };
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("results/runs").join(&scene.name));
+    match crate::scene::run_scene(&args.scene, &out, args.quiet) {
+        Ok(s) => {
+            if !args.quiet {
+                println!(
+                    "{}: {}D, {} fluid + {} other particles, {} steps to t = {:.4} s in {:.1} s, max volume drift {:.2e}; results in {}",
+                    s.scene, s.dim, s.fluid_particles, s.boundary_particles, s.steps, s.end_time, s.wall_seconds, s.max_volume_drift, out.display()
+                );
+            }
+            match s.failure {
+                Some(f) => {
+                    eprintln!("error: {f}");
+                    EXIT_UNSTABLE
+                }
+                None => EXIT_OK,
+            }
+        }
+        Err(crate::scene::SceneError::Input(e)) => {
+            eprintln!("error: {e}");
+            EXIT_INPUT
+        }
+        Err(crate::scene::SceneError::Io(e)) => {
+            eprintln!("error: writing results: {e}");
+            EXIT_IO
         }
     }
 }

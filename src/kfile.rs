@@ -489,12 +489,14 @@ fn parse(r: Reader, units: Units) -> Result<KFile, KError> {
                                     out.warnings.push(format!("{}:{}: *PARAMETER {nm}: character parameters are not used", r.files[l.file].display(), l.line));
                                 });
                             }
-                            _ => return Err(e(
-                                l,
-                                format!(
+                            _ => {
+                                return Err(e(
+                                    l,
+                                    format!(
                                     "parameter '{n}': the name must start with its type R, I or C"
                                 ),
-                            )),
+                                ))
+                            }
                         }
                     }
                 }

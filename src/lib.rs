@@ -19,6 +19,7 @@ pub mod kfile;
 pub mod neighborhood_search;
 pub mod particles;
 pub mod plot;
+pub mod scene;
 pub mod search;
 pub mod solver;
 pub mod vtk_output;
