@@ -44,6 +44,25 @@ pub enum Command {
     /// Run a general scene: particles from LS-DYNA keyword files and/or boxes, walls, symmetry
     /// planes, gravity and tank acceleration, probes (probes.csv) and VTK frames.
     Run(RunArgs),
+    /// Benchmark the solver on fixed cases: particles, neighbours, particle-steps and
+    /// interactions per second, time per step by phase, memory per particle.
+    Bench(BenchArgs),
+}
+
+/// Arguments of `bench`.
+#[derive(clap::Args, Debug)]
+pub struct BenchArgs {
+    /// Case: tank-3d, tank-3d-2x, tank-3d-4x, tank-2d, dambreak-3d-dsph [default: all].
+    pub case: Option<String>,
+    /// Worker threads [default: all cores].
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Timed steps per case (after 5 warm-up steps).
+    #[arg(long, default_value_t = 50)]
+    pub steps: usize,
+    /// Print a JSON array instead of a table.
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// Arguments of `run`.
@@ -168,6 +187,7 @@ pub fn run(cli: Cli) -> i32 {
         Command::Export(args) => with_threads(args.threads, || export_cmd(&args)),
         Command::Kfile(args) => kfile_cmd(&args),
         Command::Run(args) => with_threads(args.threads, || run_cmd(&args)),
+        Command::Bench(args) => with_threads(args.threads, || bench_cmd(&args)),
     }
 }
 
@@ -437,4 +457,35 @@ fn run_cmd(args: &RunArgs) -> i32 {
             EXIT_IO
         }
     }
+}
+
+fn bench_cmd(args: &BenchArgs) -> i32 {
+    let cases: Vec<String> = match &args.case {
+        Some(c) => vec![c.clone()],
+        None => crate::bench::CASES.iter().map(|s| s.to_string()).collect(),
+    };
+    let mut out = Vec::new();
+    for c in &cases {
+        match crate::bench::bench_case(c, args.steps) {
+            Ok(r) => {
+                if !args.json {
+                    let ph = &r.phases_per_step;
+                    println!(
+                        "{:<18} {}D {:>9} particles ({:>8} fluid), {:>6.1} neighbours, {:>10.0} particle-steps/s, {:>6.1} M interactions/s, {:>5.0} B/particle, {} threads; per step {:.2} ms = search {:.2} + density {:.2} + forces {:.2} + integration {:.2} ms",
+                        r.case, r.dim, r.particles, r.fluid_particles, r.neighbours_mean, r.particle_steps_per_second, r.interactions_per_second / 1e6, r.bytes_per_particle, r.threads,
+                        1e3 * r.seconds_per_step, 1e3 * ph.neighbour_search, 1e3 * ph.density, 1e3 * ph.forces, 1e3 * ph.integration
+                    );
+                }
+                out.push(r);
+            }
+            Err(e) => {
+                eprintln!("error: {e}");
+                return EXIT_INPUT;
+            }
+        }
+    }
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&out).unwrap_or_default());
+    }
+    EXIT_OK
 }

@@ -139,6 +139,11 @@ impl<const D: usize> CellGrid<D> {
         Ok(())
     }
 
+    /// Heap bytes of the grid's buffers.
+    pub fn heap_bytes(&self) -> usize {
+        4 * (self.cell_start.capacity() + self.keys.capacity() + self.perm.capacity())
+    }
+
     /// Number of cells of the last build.
     pub fn cell_count(&self) -> usize {
         self.cell_start.len().saturating_sub(1)

@@ -155,6 +155,10 @@ pub struct SearchFile {
     /// how many of the best candidates are re-run at the verification resolution; default 3
     #[serde(default = "default_top")]
     pub verify_top: usize,
+    /// particle swarm: start the first swarm from the comparison designs that lie in the space
+    /// (the rest random); default false
+    #[serde(default)]
+    pub warm_start: bool,
     /// the search space
     pub space: Space,
     /// the objective
@@ -577,7 +581,12 @@ fn geometry_key(d: &Design, g: &Realised) -> String {
         g.baffle_x,
         g.baffle_height,
         g.baffle_thickness,
-        g.holes,
+        // in 2D the holes are one slot: its realised height and centre fix the particles
+        if g.dim == 3 {
+            g.holes
+        } else {
+            usize::from(g.hole_height > 0.0)
+        },
         g.hole_length,
         g.hole_height,
         g.hole_centre_height
@@ -1044,12 +1053,75 @@ pub fn run_search(path: &Path, opts: &SearchOptions) -> Result<SearchResult, Sea
                     bounds: b,
                     error: &error,
                 };
-                let rng = <rand09::rngs::StdRng as rand09::SeedableRng>::seed_from_u64(search.seed);
+                let mut rng =
+                    <rand09::rngs::StdRng as rand09::SeedableRng>::seed_from_u64(search.seed);
+                let iters = (search.budget / search.swarm_size + 2) as u64 * 4;
+                // warm start: the comparison designs that lie in the space join the first swarm
+                // (the incumbent designs an engineer starts from); the rest is drawn at random as
+                // argmin does (positions uniform in the box, velocities in +-(max - min))
+                let population = if search.warm_start {
+                    use rand09::Rng;
+                    let mut starts: Vec<Vec<f64>> = compare
+                        .iter()
+                        .filter_map(|c| {
+                            let v = vars_of(c);
+                            let full = [
+                                v.count as f64,
+                                v.height,
+                                v.holes as f64,
+                                v.hole_length,
+                                v.hole_height,
+                                v.hole_centre_height,
+                            ];
+                            let x: Vec<f64> = prob.free.iter().map(|&i| full[i]).collect();
+                            let inside = prob
+                                .free
+                                .iter()
+                                .zip(&x)
+                                .all(|(&i, &xi)| xi >= b[i].0 && xi <= b[i].1)
+                                && (0..6).all(|i| {
+                                    prob.free.contains(&i)
+                                        || (full[i] - template[i]).abs() < 1e-12
+                                        || i >= 3 && v.holes == 0
+                                });
+                            (inside && (c.baffles.thickness - sp.thickness).abs() < 1e-12)
+                                .then_some(x)
+                        })
+                        .take(search.swarm_size)
+                        .collect();
+                    while starts.len() < search.swarm_size {
+                        starts.push(
+                            lo.iter()
+                                .zip(&hi)
+                                .map(|(a, z)| rng.random_range(*a..*z))
+                                .collect(),
+                        );
+                    }
+                    let mut pop = Vec::new();
+                    for x in starts {
+                        let vel: Vec<f64> = lo
+                            .iter()
+                            .zip(&hi)
+                            .map(|(a, z)| rng.random_range(-(z - a)..(z - a)))
+                            .collect();
+                        match prob.cost(&x) {
+                            Ok(c) => {
+                                pop.push(argmin::solver::particleswarm::Particle::new(x, c, vel))
+                            }
+                            Err(_) => break,
+                        }
+                    }
+                    (pop.len() == search.swarm_size).then_some(pop)
+                } else {
+                    None
+                };
                 let solver =
                     ParticleSwarm::new((lo, hi), search.swarm_size).with_rng_generator(rng);
-                let iters = (search.budget / search.swarm_size + 2) as u64 * 4;
                 let _ = Executor::new(prob, solver)
-                    .configure(|s| s.max_iters(iters))
+                    .configure(|s| match population {
+                        Some(p) => s.population(p).max_iters(iters),
+                        None => s.max_iters(iters),
+                    })
                     .run();
             }
         }
@@ -1424,7 +1496,7 @@ fn write_report(
         "![H/L curves](hl_curves.svg)\n\n![Pareto front](pareto.svg)\n"
     );
     let _ = writeln!(s, "## Ranked candidates (screening)\n");
-    let _ = writeln!(s, "| rank | row | count | height (m) | holes | hole l x h @ z (mm) | volume (m^3) | peak H/L | tau | integrated | J |");
+    let _ = writeln!(s, "| rank | row | count | height (m) | holes | holes: l x h @ z (mm) | volume (m^3) | peak H/L | tau | integrated | J |");
     let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|");
     let line = |s: &mut String, rank: String, i: usize| {
         let r = &rows[i];

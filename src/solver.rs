@@ -247,6 +247,21 @@ impl StepStats {
     }
 }
 
+/// Wall time spent in each phase of the steps (s): neighbour search (cell sort and grid),
+/// density (prediction, and the summation pass where used), forces (the interaction loop with the
+/// continuity equation), integration (kicks, drift, walls, diagnostics).
+#[derive(Clone, Copy, Debug, Default, Serialize)]
+pub struct StepTimings {
+    /// cell sort and grid build
+    pub neighbour_search: f64,
+    /// density prediction / summation
+    pub density: f64,
+    /// interaction loop
+    pub forces: f64,
+    /// kicks, drift, walls, diagnostics
+    pub integration: f64,
+}
+
 /// A running simulation.
 pub struct Simulation<const D: usize> {
     /// resolved parameters
@@ -267,6 +282,8 @@ pub struct Simulation<const D: usize> {
     pub v_max: f64,
     /// largest fluid acceleration after the last step (m/s^2)
     pub a_max: f64,
+    /// accumulated wall time of each phase of the steps taken (s)
+    pub timings: StepTimings,
     acc: Vec<SVector<f64, D>>,
     drho: Vec<f64>,
     vel_pred: Vec<SVector<f64, D>>,
@@ -296,6 +313,7 @@ impl<const D: usize> Simulation<D> {
             dt: 0.0,
             v_max: 0.0,
             a_max: 0.0,
+            timings: StepTimings::default(),
             acc: vec![SVector::zeros(); n],
             drho: vec![0.0; n],
             vel_pred: vec![SVector::zeros(); n],
@@ -332,6 +350,7 @@ impl<const D: usize> Simulation<D> {
 
     /// Advance one time step.
     pub fn step(&mut self) -> Result<(), Instability> {
+        let t0 = std::time::Instant::now();
         let dt = self.dt;
         let rate = self.params.density == DensityMethod::Rate;
         {
@@ -385,13 +404,23 @@ impl<const D: usize> Simulation<D> {
         }
         self.time += dt;
         self.steps += 1;
+        let t1 = std::time::Instant::now();
         self.sort()?;
+        let t2 = std::time::Instant::now();
         self.predict(dt);
         if !rate {
             self.summation_density();
         }
+        let t3 = std::time::Instant::now();
         self.compute_forces();
+        let t4 = std::time::Instant::now();
         let stats = self.finish_kick(dt);
+        let t5 = std::time::Instant::now();
+        let tm = &mut self.timings;
+        tm.integration += (t1 - t0).as_secs_f64() + (t5 - t4).as_secs_f64();
+        tm.neighbour_search += (t2 - t1).as_secs_f64();
+        tm.density += (t3 - t2).as_secs_f64();
+        tm.forces += (t4 - t3).as_secs_f64();
         self.apply_stats(stats)
     }
 
@@ -412,7 +441,8 @@ impl<const D: usize> Simulation<D> {
         Ok(())
     }
 
-    fn sort(&mut self) -> Result<(), Instability> {
+    /// Sort the particles by cell and rebuild the grid (public for the benchmarks).
+    pub fn sort(&mut self) -> Result<(), Instability> {
         if let Err(e) = self.grid.build(&self.particles.pos) {
             return Err(Instability {
                 time: self.time,
@@ -480,7 +510,8 @@ impl<const D: usize> Simulation<D> {
 
     /// Summation density rho_i = sum_j m_j W_ij (over fluid and fixed boundary particles), with
     /// optional Shepard normalisation by sum_j (m_j/rho_j) W_ij. Writes rho_pred and p/rho^2.
-    fn summation_density(&mut self) {
+    /// The summation-density pass on the current state (public for the benchmarks).
+    pub fn summation_density(&mut self) {
         let eos = self.params.eos;
         let shepard = self.params.shepard;
         let kernel = self.kernel;
@@ -525,7 +556,8 @@ impl<const D: usize> Simulation<D> {
     }
 
     /// Accelerations and density rates from the predicted state.
-    fn compute_forces(&mut self) {
+    /// The interaction loop on the current state (public for the benchmarks).
+    pub fn compute_forces(&mut self) {
         let prm = &self.params;
         let kernel = self.kernel;
         let support = kernel.support();
@@ -796,6 +828,55 @@ impl<const D: usize> Simulation<D> {
             });
         }
         Ok(())
+    }
+
+    /// Heap bytes held by the particle arrays, scratch buffers and the grid (for the benchmark's
+    /// memory-per-particle figure).
+    pub fn heap_bytes(&self) -> usize {
+        use std::mem::size_of;
+        let v = size_of::<SVector<f64, D>>();
+        let p = &self.particles;
+        (p.pos.capacity()
+            + p.vel.capacity()
+            + self.acc.capacity()
+            + self.vel_pred.capacity()
+            + self.scratch_v.capacity())
+            * v
+            + (p.rho.capacity()
+                + p.mass.capacity()
+                + self.drho.capacity()
+                + self.rho_pred.capacity()
+                + self.p_over_rho2.capacity()
+                + self.scratch_f.capacity())
+                * 8
+            + (p.kind.capacity()
+                + self.scratch_k.capacity()
+                + p.group.capacity()
+                + self.scratch_u8.capacity()
+                + self.cell_has_fluid.capacity())
+            + (p.id.capacity() + self.scratch_u32.capacity()) * 4
+            + self.grid.heap_bytes()
+    }
+
+    /// Mean number of neighbours (within the kernel support, self excluded, all kinds) of the
+    /// fluid particles.
+    pub fn mean_neighbours(&self) -> f64 {
+        let p = &self.particles;
+        let s = self.kernel.support();
+        let (mut n, mut f) = (0usize, 0usize);
+        for i in 0..p.len() {
+            if p.kind[i] != Kind::Fluid {
+                continue;
+            }
+            f += 1;
+            self.grid
+                .for_each_neighbor(&p.pos, &p.pos[i], s, |j, _, _| {
+                    if j != i {
+                        n += 1;
+                    }
+                });
+        }
+        n as f64 / f.max(1) as f64
     }
 
     /// Total fluid volume sum m/rho (m^D).

@@ -1,0 +1,169 @@
+//! `sloshing-opt bench`: fixed cases run for a fixed number of steps after a warm-up, reporting
+//! particles, mean neighbours, particle-steps and interactions per second, the time per step split
+//! by phase, and memory per particle.
+
+use crate::design::Design;
+use crate::generator::generate;
+use crate::particles::Kind;
+use crate::particles::Particles;
+use crate::scene::{BoxSource, Role, Scene, SceneBody, SceneOutput};
+use crate::solver::{SimParams, Simulation, StepTimings};
+use serde::Serialize;
+use std::time::Instant;
+
+/// The benchmark cases.
+pub const CASES: [&str; 5] = [
+    "tank-3d",
+    "tank-3d-2x",
+    "tank-3d-4x",
+    "tank-2d",
+    "dambreak-3d-dsph",
+];
+
+/// One result row.
+#[derive(Clone, Debug, Serialize)]
+pub struct BenchResult {
+    /// case name
+    pub case: String,
+    /// dimension
+    pub dim: usize,
+    /// all particles (fluid and boundary)
+    pub particles: usize,
+    /// fluid particles
+    pub fluid_particles: usize,
+    /// mean neighbours of a fluid particle
+    pub neighbours_mean: f64,
+    /// particles x steps / second
+    pub particle_steps_per_second: f64,
+    /// fluid particles x mean neighbours x steps / second
+    pub interactions_per_second: f64,
+    /// heap bytes of the solver state per particle
+    pub bytes_per_particle: f64,
+    /// worker threads
+    pub threads: usize,
+    /// timed steps
+    pub steps: usize,
+    /// seconds per step
+    pub seconds_per_step: f64,
+    /// seconds per step by phase
+    pub phases_per_step: StepTimings,
+}
+
+const TANK: &str = include_str!("../designs/rajagounder-no-baffle.toml");
+
+fn tank_case<const D: usize>(dx: f64) -> Result<(SimParams<D>, Particles<D>), String> {
+    let mut d = Design::from_toml(TANK, "rajagounder-no-baffle.toml").map_err(|e| e.to_string())?;
+    d.resolution.dx = dx;
+    d.resolution.dim = D;
+    let s = generate::<D>(&d).map_err(|e| e.to_string())?;
+    Ok((s.params, s.particles))
+}
+
+/// The DualSPHysics 01_DamBreak case: tank 1.6 x 0.67 x 0.4 m, water column 0.4 x 0.67 x 0.3 m
+/// at the left wall, obstacle 0.12 x 0.12 x 0.45 m at x = 0.9, y = 0.24 m, dx = 8.5 mm,
+/// h = 1.73 dx (DualSPHysics coefh = 1: h = sqrt(3) dp), cubic spline, one boundary layer.
+fn dambreak_case() -> Result<(SimParams<3>, Particles<3>), String> {
+    let dx = 0.0085;
+    let b = |kind, min: [f64; 3], max: [f64; 3]| BoxSource {
+        kind,
+        min: min.to_vec(),
+        max: max.to_vec(),
+        velocity: None,
+    };
+    let (l, w, h) = (1.6, 0.67, 0.4);
+    let mut solver = crate::design::SolverOptions::default();
+    solver.h_ratio = 1.73;
+    let scene = Scene {
+        name: "dambreak-3d-dsph".into(),
+        dim: 3,
+        dx,
+        end_time: 1.0,
+        expected_speed: None,
+        body: SceneBody::default(),
+        solver,
+        kfile: vec![],
+        boxes: vec![
+            b(Role::Fluid, [0.0, 0.0, 0.0], [0.4, w, 0.3]),
+            b(Role::Fixed, [-dx, -dx, -dx], [l + dx, w + dx, 0.0]),
+            b(Role::Fixed, [-dx, -dx, 0.0], [0.0, w + dx, h]),
+            b(Role::Fixed, [l, -dx, 0.0], [l + dx, w + dx, h]),
+            b(Role::Fixed, [0.0, -dx, 0.0], [l, 0.0, h]),
+            b(Role::Fixed, [0.0, w, 0.0], [l, w + dx, h]),
+            b(Role::Fixed, [0.9, 0.24, 0.0], [1.02, 0.36, 0.45]),
+        ],
+        wall: vec![],
+        symmetry: vec![],
+        domain: None,
+        probe: vec![],
+        output: SceneOutput::default(),
+    };
+    // the obstacle box overlaps nothing else: it stands inside the tank, away from the column
+    let p = scene
+        .prepare::<3>(std::path::Path::new("."))
+        .map_err(|e| e.to_string())?;
+    Ok((p.params, p.particles))
+}
+
+fn run<const D: usize>(
+    case: &str,
+    params: SimParams<D>,
+    particles: Particles<D>,
+    steps: usize,
+    threads: usize,
+) -> Result<BenchResult, String> {
+    let n = particles.len();
+    let nf = particles.count(Kind::Fluid);
+    let mut sim = Simulation::new(params, particles).map_err(|e| e.to_string())?;
+    for _ in 0..5 {
+        sim.step().map_err(|e| e.to_string())?;
+    }
+    sim.timings = StepTimings::default();
+    let t0 = Instant::now();
+    for _ in 0..steps {
+        sim.step().map_err(|e| e.to_string())?;
+    }
+    let el = t0.elapsed().as_secs_f64();
+    let nb = sim.mean_neighbours();
+    let k = steps as f64;
+    let tm = sim.timings;
+    Ok(BenchResult {
+        case: case.into(),
+        dim: D,
+        particles: n,
+        fluid_particles: nf,
+        neighbours_mean: nb,
+        particle_steps_per_second: n as f64 * k / el,
+        interactions_per_second: nf as f64 * nb * k / el,
+        bytes_per_particle: sim.heap_bytes() as f64 / n as f64,
+        threads,
+        steps,
+        seconds_per_step: el / k,
+        phases_per_step: StepTimings {
+            neighbour_search: tm.neighbour_search / k,
+            density: tm.density / k,
+            forces: tm.forces / k,
+            integration: tm.integration / k,
+        },
+    })
+}
+
+/// Run one case for `steps` timed steps.
+pub fn bench_case(case: &str, steps: usize) -> Result<BenchResult, String> {
+    let threads = rayon::current_num_threads();
+    // the seed's resolution dx = 5 mm; 2x and 4x the particle count shrink dx by 2^(1/3), 4^(1/3)
+    match case {
+        "tank-3d" => tank_case::<3>(0.005).and_then(|(p, q)| run(case, p, q, steps, threads)),
+        "tank-3d-2x" => {
+            tank_case::<3>(0.005 / 2f64.cbrt()).and_then(|(p, q)| run(case, p, q, steps, threads))
+        }
+        "tank-3d-4x" => {
+            tank_case::<3>(0.005 / 4f64.cbrt()).and_then(|(p, q)| run(case, p, q, steps, threads))
+        }
+        "tank-2d" => tank_case::<2>(0.0025).and_then(|(p, q)| run(case, p, q, steps, threads)),
+        "dambreak-3d-dsph" => dambreak_case().and_then(|(p, q)| run(case, p, q, steps, threads)),
+        _ => Err(format!(
+            "unknown case {case}: use one of {}",
+            CASES.join(", ")
+        )),
+    }
+}
