@@ -71,8 +71,7 @@ fn dambreak_case() -> Result<(SimParams<3>, Particles<3>), String> {
         velocity: None,
     };
     let (l, w, h) = (1.6, 0.67, 0.4);
-    let mut solver = crate::design::SolverOptions::default();
-    solver.h_ratio = 1.73;
+    let solver = crate::design::SolverOptions { h_ratio: 1.73, ..Default::default() };
     let scene = Scene {
         name: "dambreak-3d-dsph".into(),
         dim: 3,

@@ -19,7 +19,13 @@ pub const EXIT_IO: i32 = 3;
 
 /// Baffle design for partly filled tanks with a weakly-compressible SPH solver.
 #[derive(Parser, Debug)]
-#[command(name = "sloshing-opt", version, about, long_about = None)]
+#[command(
+    name = "sloshing-opt",
+    version,
+    about,
+    long_about = None,
+    after_help = "Exit codes: 0 success; 1 a simulation went unstable (results with status unstable are still written); 2 bad input (the message names the file, the key and what is allowed); 3 results could not be written.\nFile formats: docs/design-format.md, docs/search-format.md, docs/scene-format.md."
+)]
 pub struct Cli {
     /// The command to run.
     #[command(subcommand)]
@@ -47,6 +53,29 @@ pub enum Command {
     /// Benchmark the solver on fixed cases: particles, neighbours, particle-steps and
     /// interactions per second, time per step by phase, memory per particle.
     Bench(BenchArgs),
+    /// Validate against experiments (so far: the 2D dam break of Martin & Moyce 1952) for the
+    /// density/kernel pairs the seed compared, with accuracy and wall time side by side.
+    Validate(ValidateArgs),
+}
+
+/// Arguments of `validate`.
+#[derive(clap::Args, Debug)]
+pub struct ValidateArgs {
+    /// The dam-break scene.
+    #[arg(long, default_value = "designs/validation/dambreak-2d.toml")]
+    pub scene: PathBuf,
+    /// Folder of the reference CSVs.
+    #[arg(long, default_value = "designs/validation/data")]
+    pub data: PathBuf,
+    /// Output folder.
+    #[arg(long, default_value = "results/validation/dambreak-2d")]
+    pub out: PathBuf,
+    /// Worker threads [default: all cores].
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// No progress output.
+    #[arg(long)]
+    pub quiet: bool,
 }
 
 /// Arguments of `bench`.
@@ -188,6 +217,7 @@ pub fn run(cli: Cli) -> i32 {
         Command::Kfile(args) => kfile_cmd(&args),
         Command::Run(args) => with_threads(args.threads, || run_cmd(&args)),
         Command::Bench(args) => with_threads(args.threads, || bench_cmd(&args)),
+        Command::Validate(args) => with_threads(args.threads, || validate_cmd(&args)),
     }
 }
 
@@ -488,4 +518,19 @@ fn bench_cmd(args: &BenchArgs) -> i32 {
         println!("{}", serde_json::to_string_pretty(&out).unwrap_or_default());
     }
     EXIT_OK
+}
+
+fn validate_cmd(args: &ValidateArgs) -> i32 {
+    match crate::validate::dambreak_report(&args.scene, &args.data, &args.out, args.quiet) {
+        Ok(_) => {
+            if !args.quiet {
+                println!("report: {}", args.out.join("report.md").display());
+            }
+            EXIT_OK
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            EXIT_INPUT
+        }
+    }
 }

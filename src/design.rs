@@ -147,7 +147,8 @@ pub struct SolverOptions {
     pub h_ratio: f64,
     /// density approach: rate (default) or summation
     pub density: DensityMethod,
-    /// Shepard normalisation of the summation density; default true
+    /// Shepard normalisation of the summation density by sum (m_j/rho_j) W_ij with the previous
+    /// densities; default false (with equal masses it only filters the previous densities)
     pub shepard: bool,
     /// delta-SPH density diffusion coefficient (rate density); default 0.1, 0 allowed
     pub delta: f64,
@@ -185,7 +186,7 @@ impl Default for SolverOptions {
             kernel: KernelKind::CubicSpline,
             h_ratio: 1.2,
             density: DensityMethod::Rate,
-            shepard: true,
+            shepard: false,
             delta: 0.1,
             alpha: 0.01,
             viscosity: 1.0e-3,

@@ -23,4 +23,5 @@ pub mod plot;
 pub mod scene;
 pub mod search;
 pub mod solver;
+pub mod validate;
 pub mod vtk_output;

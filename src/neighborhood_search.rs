@@ -154,18 +154,24 @@ impl<const D: usize> CellGrid<D> {
         self.cell_start[c] as usize..self.cell_start[c + 1] as usize
     }
 
-    /// Whether any cell of the 3^D block around `x` satisfies `f(cell)`.
+    /// Whether any cell of the block of cells within `radius` of `x` satisfies `f(cell)`.
     #[inline]
-    pub fn any_cell_near(&self, x: &SVector<f64, D>, f: impl Fn(usize) -> bool) -> bool {
+    pub fn any_cell_near(
+        &self,
+        x: &SVector<f64, D>,
+        radius: f64,
+        f: impl Fn(usize) -> bool,
+    ) -> bool {
+        let reach = (radius * self.inv_cell).ceil() as i64;
         let mut lo = [0usize; D];
         let mut hi = [0usize; D];
         for a in 0..D {
             let c = self.cell_coord(x, a);
-            if c < -1 || c > self.dims[a] as i64 {
+            if c + reach < 0 || c - reach >= self.dims[a] as i64 {
                 return false;
             }
-            lo[a] = (c - 1).max(0) as usize;
-            hi[a] = ((c + 1).min(self.dims[a] as i64 - 1)) as usize;
+            lo[a] = (c - reach).max(0) as usize;
+            hi[a] = ((c + reach).min(self.dims[a] as i64 - 1)) as usize;
         }
         let mut idx = lo;
         loop {
@@ -191,8 +197,12 @@ impl<const D: usize> CellGrid<D> {
         }
     }
 
-    /// Visit every particle j of the sorted set `pos` with |x - x_j| < `radius` (radius must not
-    /// exceed the cell size). `f(j, x - x_j, |x - x_j|^2)`.
+    /// Visit every particle j of the sorted set `pos` with |x - x_j| < `radius` (any radius; the
+    /// grid's cell size is best between radius/2 and radius). `f(j, x - x_j, |x - x_j|^2)`.
+    ///
+    /// The cells within `radius` are visited as rows along x: a row whose y(-z) slab lies
+    /// farther than `radius` is skipped, and each row is trimmed in x to the chord of the sphere,
+    /// so with cells of half the radius about half the particles visited are neighbours.
     #[inline(always)]
     pub fn for_each_neighbor<F: FnMut(usize, SVector<f64, D>, f64)>(
         &self,
@@ -202,33 +212,56 @@ impl<const D: usize> CellGrid<D> {
         mut f: F,
     ) {
         let r2max = radius * radius;
+        let reach = (radius * self.inv_cell).ceil() as i64;
         let mut lo = [0usize; D];
         let mut hi = [0usize; D];
         for a in 0..D {
             let c = self.cell_coord(x, a);
-            let l = c - 1;
-            let u = c + 1;
+            let l = c - reach;
+            let u = c + reach;
             if u < 0 || l >= self.dims[a] as i64 {
                 return;
             }
             lo[a] = l.max(0) as usize;
             hi[a] = (u.min(self.dims[a] as i64 - 1)) as usize;
         }
-        // iterate over the rows (all axes but x), each row a contiguous run of cells in x
+        let cs = self.cell_size;
         let mut idx = lo;
         loop {
-            let mut base = 0usize;
-            for a in (1..D).rev() {
-                base = base * self.dims[a] + idx[a];
+            // squared distance from x to this row's slab in the axes other than x
+            let mut d2 = 0.0;
+            for a in 1..D {
+                let c0 = self.origin[a] + idx[a] as f64 * cs;
+                let d = if x[a] < c0 {
+                    c0 - x[a]
+                } else if x[a] > c0 + cs {
+                    x[a] - c0 - cs
+                } else {
+                    0.0
+                };
+                d2 += d * d;
             }
-            base *= self.dims[0];
-            let start = self.cell_start[base + lo[0]] as usize;
-            let end = self.cell_start[base + hi[0] + 1] as usize;
-            for (j, pj) in pos[start..end].iter().enumerate() {
-                let d = x - pj;
-                let r2 = d.norm_squared();
-                if r2 < r2max {
-                    f(start + j, d, r2);
+            if d2 < r2max {
+                let rx = (r2max - d2).sqrt() * (1.0 + 1e-12);
+                let x0 = ((x[0] - rx - self.origin[0]) * self.inv_cell).floor() as i64;
+                let x1 = ((x[0] + rx - self.origin[0]) * self.inv_cell).floor() as i64;
+                let x0 = x0.max(lo[0] as i64) as usize;
+                let x1 = x1.min(hi[0] as i64);
+                if x1 >= x0 as i64 {
+                    let mut base = 0usize;
+                    for a in (1..D).rev() {
+                        base = base * self.dims[a] + idx[a];
+                    }
+                    base *= self.dims[0];
+                    let start = self.cell_start[base + x0] as usize;
+                    let end = self.cell_start[base + x1 as usize + 1] as usize;
+                    for (j, pj) in pos[start..end].iter().enumerate() {
+                        let d = x - pj;
+                        let r2 = d.norm_squared();
+                        if r2 < r2max {
+                            f(start + j, d, r2);
+                        }
+                    }
                 }
             }
             // next row
@@ -269,8 +302,12 @@ mod tests {
     use super::*;
     use rand::{Rng, SeedableRng};
 
-    fn grid_pairs<const D: usize>(pos: &[SVector<f64, D>], radius: f64) -> Vec<(usize, usize)> {
-        let mut g = CellGrid::<D>::new(radius);
+    fn grid_pairs<const D: usize>(
+        pos: &[SVector<f64, D>],
+        radius: f64,
+        cell: f64,
+    ) -> Vec<(usize, usize)> {
+        let mut g = CellGrid::<D>::new(cell);
         g.build(pos).unwrap();
         let sorted: Vec<_> = g.perm().iter().map(|&k| pos[k as usize]).collect();
         let mut out = Vec::new();
@@ -307,9 +344,13 @@ mod tests {
         let pos = random_cloud::<D>(seed, 1500, radius);
         let mut bf = brute_force_pairs(&pos, radius);
         bf.sort();
-        let gp = grid_pairs(&pos, radius);
-        assert_eq!(gp.len(), bf.len(), "{D}D: pair counts differ");
-        assert_eq!(gp, bf, "{D}D: pair sets differ");
+        // cells of the radius, of half the radius (the solver's choice) and of an odd fraction
+        for cell in [radius, 0.5 * radius, 0.37 * radius] {
+            let gp = grid_pairs(&pos, radius, cell);
+            assert_eq!(gp.len(), bf.len(), "{D}D, cell {cell}: pair counts differ");
+            assert_eq!(gp, bf, "{D}D, cell {cell}: pair sets differ");
+        }
+        let gp = grid_pairs(&pos, radius, 0.5 * radius);
         // the planted partners: inside at (1 - 1e-9), outside at (1 + 1e-9)
         let n0 = 1500;
         for i in 0..(pos.len() - n0) {

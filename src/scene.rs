@@ -648,10 +648,21 @@ pub enum SceneError {
 pub fn run_scene(path: &Path, out_dir: &Path, quiet: bool) -> Result<RunSummary, SceneError> {
     let scene = Scene::from_file(path).map_err(|e| SceneError::Input(e.to_string()))?;
     let dir = path.parent().unwrap_or(Path::new("."));
-    let file = path.display().to_string();
+    run_loaded(&scene, &path.display().to_string(), dir, out_dir, quiet)
+}
+
+/// Run a scene already read (and possibly modified, e.g. its solver options) from `file`, whose
+/// relative paths resolve against `dir`.
+pub fn run_loaded(
+    scene: &Scene,
+    file: &str,
+    dir: &Path,
+    out_dir: &Path,
+    quiet: bool,
+) -> Result<RunSummary, SceneError> {
     match scene.dim {
-        2 => run_dim::<2>(&scene, &file, dir, out_dir, quiet),
-        _ => run_dim::<3>(&scene, &file, dir, out_dir, quiet),
+        2 => run_dim::<2>(scene, file, dir, out_dir, quiet),
+        _ => run_dim::<3>(scene, file, dir, out_dir, quiet),
     }
 }
 

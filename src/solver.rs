@@ -305,6 +305,8 @@ impl<const D: usize> Simulation<D> {
         let kernel = Kernel::<D>::new(params.kernel, params.h);
         let n = particles.len();
         let mut sim = Simulation {
+            // cells of one support: with half-size cells the row-trimmed query scans fewer
+            // candidates, but on the 3D tank it was not faster (bench tank-3d, 2 cores)
             grid: CellGrid::new(kernel.support()),
             kernel,
             particles,
@@ -508,8 +510,10 @@ impl<const D: usize> Simulation<D> {
             });
     }
 
-    /// Summation density rho_i = sum_j m_j W_ij (over fluid and fixed boundary particles), with
-    /// optional Shepard normalisation by sum_j (m_j/rho_j) W_ij. Writes rho_pred and p/rho^2.
+    /// Summation density rho_i = max(rho0, sum_j m_j W_ij) over fluid and fixed boundary
+    /// particles, with optional Shepard normalisation by sum_j (m_j/rho_j) W_ij (with the previous
+    /// densities: a filter that keeps uniform-mass densities where they were, so it is off by
+    /// default). Writes rho_pred and p/rho^2.
     /// The summation-density pass on the current state (public for the benchmarks).
     pub fn summation_density(&mut self) {
         let eos = self.params.eos;
@@ -542,14 +546,15 @@ impl<const D: usize> Simulation<D> {
                     norm += p.mass[j] / p.rho[j] * w;
                 };
                 neighbours_and_images(grid, &p.pos, sym, &xi, support, |j, _, r2, _| add(j, r2));
-                let mut r = if shepard && norm > 0.0 {
+                let r = if shepard && norm > 0.0 {
                     sum / norm
                 } else {
                     sum
                 };
-                if p.kind[i] == Kind::Fixed {
-                    r = r.max(eos.rho0);
-                }
+                // a particle whose kernel is cut by the free surface (or a wall particle away
+                // from the liquid) reads a density deficit; the liquid there is at ambient
+                // pressure and cannot pull, so the density is not taken below rho0
+                let r = r.max(eos.rho0);
                 *rp = r;
                 *pr = eos.pressure(r) / (r * r);
             });
@@ -599,7 +604,7 @@ impl<const D: usize> Simulation<D> {
                 }
                 let xi = p.pos[i];
                 if kind_i == Kind::Fixed
-                    && !grid.any_cell_near(&xi, |c| cell_has_fluid[c])
+                    && !grid.any_cell_near(&xi, support, |c| cell_has_fluid[c])
                     && sym.iter().all(|s| s.distance(&xi) >= support)
                 {
                     // no fluid (nor fluid image) within the support: a wall particle's rate is zero
