@@ -71,7 +71,10 @@ fn dambreak_case() -> Result<(SimParams<3>, Particles<3>), String> {
         velocity: None,
     };
     let (l, w, h) = (1.6, 0.67, 0.4);
-    let solver = crate::design::SolverOptions { h_ratio: 1.73, ..Default::default() };
+    let solver = crate::design::SolverOptions {
+        h_ratio: 1.73,
+        ..Default::default()
+    };
     let scene = Scene {
         name: "dambreak-3d-dsph".into(),
         dim: 3,

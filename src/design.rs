@@ -256,27 +256,94 @@ pub struct Design {
     pub output: Output,
 }
 
+/// Parse TOML text into `T`; a syntax error or an unknown key names the file, the dotted key
+/// and the line.
+pub fn parse_toml<T: serde::de::DeserializeOwned>(
+    text: &str,
+    file: &str,
+) -> Result<T, DesignError> {
+    toml::from_str(text).map_err(|e| {
+        let key = e.span().map(|s| key_at(text, s.start)).unwrap_or_default();
+        let detail = format!("{e}").trim_end().to_string();
+        DesignError {
+            file: file.into(),
+            message: if key.is_empty() {
+                detail
+            } else {
+                format!("{key}: {detail}")
+            },
+            key,
+        }
+    })
+}
+
+/// Read a TOML file (`what` names its kind in the error) into `T`.
+pub fn read_toml<T: serde::de::DeserializeOwned>(
+    path: &Path,
+    what: &str,
+) -> Result<T, DesignError> {
+    let file = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|e| DesignError {
+        file: file.clone(),
+        key: String::new(),
+        message: format!("cannot read the {what} file: {e}"),
+    })?;
+    parse_toml(&text, &file)
+}
+
+/// The file stem of a path, or `default`.
+pub fn stem_or(path: &Path, default: &str) -> String {
+    path.file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| default.into())
+}
+
+impl SolverOptions {
+    /// The solver parameters these options give at spacing `dx` with speed of sound `c0` (no
+    /// walls or symmetry planes: the caller adds them).
+    pub fn params<const D: usize>(
+        &self,
+        dx: f64,
+        c0: f64,
+        body: crate::solver::BodyForce,
+        repulsion: crate::solver::Repulsion,
+        domain: Option<crate::solver::Domain<D>>,
+    ) -> crate::solver::SimParams<D> {
+        let h = self.h_ratio * dx;
+        crate::solver::SimParams {
+            kernel: self.kernel,
+            h,
+            dx,
+            eos: crate::equations::Tait {
+                rho0: self.rho0,
+                c0,
+                gamma: self.gamma,
+            },
+            density: self.density,
+            shepard: self.shepard,
+            delta: self.delta,
+            alpha: self.alpha,
+            mu: self.viscosity,
+            cfl: self.cfl,
+            body,
+            damping_rate: self.damping_rate,
+            damping_until: self.damping_until,
+            walls: Vec::new(),
+            symmetry: Vec::new(),
+            repulsion,
+            domain,
+            density_band: self.density_band,
+            dt_floor: self.dt_floor_ratio * self.cfl * h / c0,
+        }
+    }
+}
+
 impl Design {
     /// Parse a design from TOML text. `file` names the source in messages.
     pub fn from_toml(text: &str, file: &str) -> Result<Design, DesignError> {
-        let mut d: Design = toml::from_str(text).map_err(|e| {
-            let key = e.span().map(|s| key_at(text, s.start)).unwrap_or_default();
-            let detail = format!("{e}").trim_end().to_string();
-            DesignError {
-                file: file.into(),
-                message: if key.is_empty() {
-                    detail
-                } else {
-                    format!("{key}: {detail}")
-                },
-                key,
-            }
-        })?;
+        let mut d: Design = parse_toml(text, file)?;
         if d.name.is_empty() {
-            d.name = Path::new(file)
-                .file_stem()
-                .map(|s| s.to_string_lossy().into_owned())
-                .unwrap_or_else(|| "design".into());
+            d.name = stem_or(Path::new(file), "design");
         }
         d.validate().map_err(|e| e.in_file(file))?;
         Ok(d)

@@ -293,7 +293,6 @@ pub fn generate<const D: usize>(design: &Design) -> Result<Setup<D>, DesignError
         c0,
         gamma: s.gamma,
     };
-    let h = s.h_ratio * dx;
     let mut hi = SVector::<f64, D>::zeros();
     hi[0] = realised.length;
     if three {
@@ -321,41 +320,28 @@ pub fn generate<const D: usize>(design: &Design) -> Result<Setup<D>, DesignError
             });
         }
     }
-    let params = SimParams {
-        kernel: s.kernel,
-        h,
+    let mut params: SimParams<D> = s.params(
         dx,
-        eos,
-        density: s.density,
-        shepard: s.shepard,
-        delta: s.delta,
-        alpha: s.alpha,
-        mu: s.viscosity,
-        cfl: s.cfl,
-        body: BodyForce {
+        c0,
+        BodyForce {
             gravity: g,
             accel,
             duration: design.excitation.duration,
             ramp: design.excitation.ramp,
         },
-        damping_rate: s.damping_rate,
-        damping_until: s.damping_until,
-        walls,
-        symmetry: Vec::new(),
-        repulsion: Repulsion {
+        Repulsion {
             r0: dx,
             d: 5.0 * (g * g + accel * accel).sqrt() * fill_height,
             p1: 12,
             p2: 4,
         },
-        domain: Some(Domain {
+        Some(Domain {
             lo: SVector::zeros(),
             hi,
             tolerance: 0.5 * dx,
         }),
-        density_band: s.density_band,
-        dt_floor: s.dt_floor_ratio * s.cfl * h / c0,
-    };
+    );
+    params.walls = walls;
 
     // --- particles ---
     let vol = dx.powi(D as i32);

@@ -102,7 +102,9 @@ fn symmetry_plane_mirrors_the_kernel() {
     let mut q = sloshing_opt::particles::Particles::<2>::default();
     for k in 0..p.len() {
         if p.kind[k] == Kind::Fluid {
-            q.push(p.pos[k], p.vel[k], p.rho[k], p.mass[k], Kind::Fluid, 0);
+            // twice the rest mass: the summation density (about 2 rho0 inside) stays clear of
+            // the rho0 floor even where the kernel is cut, so the deficit is visible
+            q.push(p.pos[k], p.vel[k], p.rho[k], 2.0 * p.mass[k], Kind::Fluid, 0);
         }
     }
     s.params.symmetry = vec![Plane {

@@ -3,8 +3,8 @@
 
 use std::process::Command;
 
-const COMMANDS: [&str; 8] = [
-    "", "eval", "search", "export", "kfile", "run", "bench", "help",
+const COMMANDS: [&str; 9] = [
+    "", "eval", "search", "export", "kfile", "run", "bench", "validate", "help",
 ];
 
 #[test]
