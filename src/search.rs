@@ -1510,12 +1510,22 @@ fn write_report(
                 .unwrap_or_else(|| format!("{:.4}", r.vars.height)),
             r.vars.holes,
             g.filter(|g| g.holes > 0)
-                .map(|g| format!(
-                    "{:.1} x {:.1} @ {:.1}",
-                    1e3 * g.hole_length,
-                    1e3 * g.hole_height,
-                    1e3 * g.hole_centre_height
-                ))
+                .map(|g| {
+                    if g.dim == 3 {
+                        format!(
+                            "{:.1} x {:.1} @ {:.1}",
+                            1e3 * g.hole_length,
+                            1e3 * g.hole_height,
+                            1e3 * g.hole_centre_height
+                        )
+                    } else {
+                        format!(
+                            "2D slot {:.1} @ {:.1}",
+                            1e3 * g.hole_height,
+                            1e3 * g.hole_centre_height
+                        )
+                    }
+                })
                 .unwrap_or_else(|| "-".into()),
             r.baffle_volume_m3,
             r.peak_h_over_l,

@@ -786,7 +786,7 @@ impl<const D: usize> Simulation<D> {
                 FAIL_DOMAIN => (
                     "position",
                     format!(
-                        "particle at {:?} m is {value:.3e} m outside the tank (allowed {:.3e} m): it went through a wall",
+                        "particle at {:?} m is {value:.3e} m outside the domain (allowed {:.3e} m): it went through a wall or left the domain",
                         x.as_slice(),
                         self.params.domain.map(|d| d.tolerance).unwrap_or(0.0)
                     ),

@@ -31,6 +31,8 @@ pub struct DamBreakResult {
     pub wall_seconds: f64,
     /// ok or unstable
     pub status: String,
+    /// the diagnosis of an unstable run
+    pub failure: Option<String>,
     /// mean relative error of the front Z against Table 2 over the points with Z > 1.2
     pub front_mean_rel_error: f64,
     /// maximum of the same
@@ -177,6 +179,7 @@ pub fn dambreak_variant(
         steps: s.steps,
         wall_seconds: s.wall_seconds,
         status: s.status,
+        failure: s.failure,
         front_mean_rel_error: fm,
         front_max_rel_error: fx,
         height_mean_rel_error: hm,
@@ -300,6 +303,9 @@ pub fn dambreak_report(
             r.max_volume_drift,
             r.status
         );
+    }
+    for r in results.iter().filter(|r| r.failure.is_some()) {
+        let _ = writeln!(md, "\n`{}` stopped: {} (its errors are over the times it reached).", r.variant, r.failure.clone().unwrap_or_default());
     }
     let _ = writeln!(md, "\n![front](front.svg)\n\n![height](height.svg)\n\nReference scatter between transcriptions of Martin & Moyce is 1-3 % (designs/validation/data, shared README); the other validation cases (3D column, ramp, droplet, sloshing tank) are not implemented yet.");
     crate::io_util::write_atomic(&out.join("summary.csv"), csv.as_bytes())

@@ -59,7 +59,7 @@ fn particle_outside_the_wall_is_diagnosed() {
         .expect("must stop");
     assert_eq!(e.particle, Some(id));
     assert_eq!(e.quantity, "position");
-    assert!(e.detail.contains("outside the tank"), "{e}");
+    assert!(e.detail.contains("outside the domain"), "{e}");
 }
 
 #[test]
@@ -104,7 +104,14 @@ fn symmetry_plane_mirrors_the_kernel() {
         if p.kind[k] == Kind::Fluid {
             // twice the rest mass: the summation density (about 2 rho0 inside) stays clear of
             // the rho0 floor even where the kernel is cut, so the deficit is visible
-            q.push(p.pos[k], p.vel[k], p.rho[k], 2.0 * p.mass[k], Kind::Fluid, 0);
+            q.push(
+                p.pos[k],
+                p.vel[k],
+                p.rho[k],
+                2.0 * p.mass[k],
+                Kind::Fluid,
+                0,
+            );
         }
     }
     s.params.symmetry = vec![Plane {
