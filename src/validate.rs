@@ -305,7 +305,12 @@ pub fn dambreak_report(
         );
     }
     for r in results.iter().filter(|r| r.failure.is_some()) {
-        let _ = writeln!(md, "\n`{}` stopped: {} (its errors are over the times it reached).", r.variant, r.failure.clone().unwrap_or_default());
+        let _ = writeln!(
+            md,
+            "\n`{}` stopped: {} (its errors are over the times it reached).",
+            r.variant,
+            r.failure.clone().unwrap_or_default()
+        );
     }
     let _ = writeln!(md, "\n![front](front.svg)\n\n![height](height.svg)\n\nReference scatter between transcriptions of Martin & Moyce is 1-3 % (designs/validation/data, shared README); the other validation cases (3D column, ramp, droplet, sloshing tank) are not implemented yet.");
     crate::io_util::write_atomic(&out.join("summary.csv"), csv.as_bytes())

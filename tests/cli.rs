@@ -234,3 +234,38 @@ fn unstable_run_is_recorded_and_exits_1() {
     );
     assert!(m["end_time"].as_f64().unwrap() < 0.2);
 }
+
+/// The 3D path end to end: the seed's perforated design (holes cut through the baffles across
+/// the width) runs briefly in 3D, and its baffle volume is the realised 3D one.
+#[test]
+fn seed_design_runs_in_3d() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("seed3d");
+    let o = bin()
+        .args([
+            "eval",
+            "designs/seed-three-perforated.toml",
+            "--dim",
+            "3",
+            "--end-time",
+            "0.01",
+            "--quiet",
+            "--out",
+        ])
+        .arg(&out)
+        .current_dir(root())
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("metrics.json")).unwrap()).unwrap();
+    assert_eq!(m["dim"], 3);
+    assert_eq!(m["status"], "ok");
+    // 3 baffles x 10 mm x (55 mm x 300 mm - 3 holes x 20 mm x 10 mm), snapped at dx = 5 mm
+    let expect = 3.0 * 0.01 * (0.055 * 0.30 - 3.0 * 0.02 * 0.01);
+    assert!((m["baffle_volume_m3"].as_f64().unwrap() - expect).abs() < 1e-9);
+    assert_eq!(m["geometry"]["holes"], 3);
+    // the liquid starts at rest at h0 = 35 mm on the gauge
+    assert!((m["rest_h_over_l"].as_f64().unwrap() - 0.035 / 0.37).abs() < 0.005);
+    assert!(m["fluid_particles"].as_u64().unwrap() > 25_000);
+}
