@@ -300,19 +300,7 @@ fn eval_cmd(args: &EvalArgs) -> i32 {
                 EXIT_OK
             }
         }
-        Err(EvalError::Design(e)) => {
-            let e = if e.file == "<design>" {
-                e.in_file(&args.design.display().to_string())
-            } else {
-                e
-            };
-            eprintln!("error: {e}");
-            EXIT_INPUT
-        }
-        Err(EvalError::Io(e)) => {
-            eprintln!("error: writing results: {e}");
-            EXIT_IO
-        }
+        Err(e) => eval_error(e, &args.design),
     }
 }
 
@@ -402,19 +390,7 @@ fn export_cmd(args: &ExportArgs) -> i32 {
             }
             EXIT_OK
         }
-        Err(EvalError::Design(e)) => {
-            let e = if e.file == "<design>" {
-                e.in_file(&args.design.display().to_string())
-            } else {
-                e
-            };
-            eprintln!("error: {e}");
-            EXIT_INPUT
-        }
-        Err(EvalError::Io(e)) => {
-            eprintln!("error: {e}");
-            EXIT_IO
-        }
+        Err(e) => eval_error(e, &args.design),
     }
 }
 
@@ -531,6 +507,26 @@ fn validate_cmd(args: &ValidateArgs) -> i32 {
         Err(e) => {
             eprintln!("error: {e}");
             EXIT_INPUT
+        }
+    }
+}
+
+/// Print an evaluation error (naming the design file where the error does not) and return its
+/// exit code.
+fn eval_error(e: EvalError, design: &Path) -> i32 {
+    match e {
+        EvalError::Design(e) => {
+            let e = if e.file == "<design>" {
+                e.in_file(&design.display().to_string())
+            } else {
+                e
+            };
+            eprintln!("error: {e}");
+            EXIT_INPUT
+        }
+        EvalError::Io(e) => {
+            eprintln!("error: writing results: {e}");
+            EXIT_IO
         }
     }
 }

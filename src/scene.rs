@@ -5,7 +5,6 @@
 //! frames and physics terms run only when the scene asks for them.
 
 use crate::design::{DesignError, SolverOptions};
-use crate::equations::Tait;
 use crate::gauge::WallGauge;
 use crate::io_util::write_atomic;
 use crate::kfile::{self, Units};
@@ -301,21 +300,9 @@ impl Scene {
     /// Read and check a scene file.
     pub fn from_file(path: &Path) -> Result<Scene, DesignError> {
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| DesignError {
-            file: file.clone(),
-            key: String::new(),
-            message: format!("cannot read the scene file: {e}"),
-        })?;
-        let mut s: Scene = toml::from_str(&text).map_err(|e| DesignError {
-            file: file.clone(),
-            key: String::new(),
-            message: format!("{e}").trim_end().to_string(),
-        })?;
+        let mut s: Scene = crate::design::read_toml(path, "scene")?;
         if s.name.is_empty() {
-            s.name = path
-                .file_stem()
-                .map(|x| x.to_string_lossy().into_owned())
-                .unwrap_or_else(|| "scene".into());
+            s.name = crate::design::stem_or(path, "scene");
         }
         s.validate().map_err(|e| e.in_file(&file))?;
         Ok(s)
@@ -560,42 +547,25 @@ impl Scene {
             .expected_speed
             .unwrap_or((2.0 * g_eff * (zmax - zmin).max(dx)).sqrt() + vmax0);
         let c0 = s.c0.unwrap_or(s.c0_factor * v_exp);
-        let h = s.h_ratio * dx;
-        let params = SimParams {
-            kernel: s.kernel,
-            h,
+        let mut params: SimParams<D> = s.params(
             dx,
-            eos: Tait {
-                rho0,
-                c0,
-                gamma: s.gamma,
-            },
-            density: s.density,
-            shepard: s.shepard,
-            delta: s.delta,
-            alpha: s.alpha,
-            mu: s.viscosity,
-            cfl: s.cfl,
-            body: BodyForce {
+            c0,
+            BodyForce {
                 gravity,
                 accel: self.body.acceleration,
                 duration: self.body.duration,
                 ramp: self.body.ramp,
             },
-            damping_rate: s.damping_rate,
-            damping_until: s.damping_until,
-            walls,
-            symmetry,
-            repulsion: Repulsion {
+            Repulsion {
                 r0: dx,
                 d: 5.0 * g_eff * (zmax - zmin).max(dx),
                 p1: 12,
                 p2: 4,
             },
             domain,
-            density_band: s.density_band,
-            dt_floor: s.dt_floor_ratio * s.cfl * h / c0,
-        };
+        );
+        params.walls = walls;
+        params.symmetry = symmetry;
         Ok(Prepared {
             params,
             particles,

@@ -219,21 +219,9 @@ impl SearchFile {
 
     fn load_files(path: &Path) -> Result<(SearchFile, Design, Vec<Design>), DesignError> {
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| DesignError {
-            file: file.clone(),
-            key: String::new(),
-            message: format!("cannot read the search file: {e}"),
-        })?;
-        let mut s: SearchFile = toml::from_str(&text).map_err(|e| DesignError {
-            file: file.clone(),
-            key: String::new(),
-            message: format!("{e}").trim_end().to_string(),
-        })?;
+        let mut s: SearchFile = crate::design::read_toml(path, "search")?;
         if s.name.is_empty() {
-            s.name = path
-                .file_stem()
-                .map(|x| x.to_string_lossy().into_owned())
-                .unwrap_or_else(|| "search".into());
+            s.name = crate::design::stem_or(path, "search");
         }
         let dir = path.parent().unwrap_or(Path::new("."));
         let base = Design::from_file(&dir.join(&s.base))?;
@@ -668,6 +656,22 @@ impl<'a> Evaluator<'a> {
             + o.volume_weight * volume / v1
     }
 
+    /// Recompute the objective of the ok rows selected by `pick` with the current reference.
+    fn recompute_objectives(&mut self, pick: impl Fn(&Row) -> bool) {
+        for i in 0..self.rows.len() {
+            let r = &self.rows[i];
+            if r.status == "ok" && pick(r) {
+                let o = self.objective(
+                    r.peak_h_over_l,
+                    r.rest_h_over_l,
+                    r.integrated_sloshing,
+                    r.baffle_volume_m3,
+                );
+                self.rows[i].objective = o;
+            }
+        }
+    }
+
     fn write_csv(&self) -> Result<(), String> {
         let mut s = String::from(HEADER);
         s.push('\n');
@@ -998,21 +1002,8 @@ pub fn run_search(path: &Path, opts: &SearchOptions) -> Result<SearchResult, Sea
         compare_rows.push(i);
     }
     // objectives of rows loaded on resume are recomputed consistently (same numbers)
-    {
-        let mut e = ev.borrow_mut();
-        for i in 0..e.rows.len() {
-            if e.rows[i].status == "ok" && e.rows[i].role != "verification" {
-                let r = &e.rows[i];
-                let o = e.objective(
-                    r.peak_h_over_l,
-                    r.rest_h_over_l,
-                    r.integrated_sloshing,
-                    r.baffle_volume_m3,
-                );
-                e.rows[i].objective = o;
-            }
-        }
-    }
+    ev.borrow_mut()
+        .recompute_objectives(|r| r.role != "verification");
 
     // the optimiser
     let sp = &search.space;
@@ -1246,18 +1237,7 @@ pub fn run_search(path: &Path, opts: &SearchOptions) -> Result<SearchResult, Sea
         let (iv, _) = ev.eval(d, "verification", false).map_err(stop)?;
         compare_verified.push((compare_rows[k], iv));
     }
-    for i in 0..ev.rows.len() {
-        if ev.rows[i].role == "verification" && ev.rows[i].status == "ok" {
-            let r = &ev.rows[i];
-            let o = ev.objective(
-                r.peak_h_over_l,
-                r.rest_h_over_l,
-                r.integrated_sloshing,
-                r.baffle_volume_m3,
-            );
-            ev.rows[i].objective = o;
-        }
-    }
+    ev.recompute_objectives(|r| r.role == "verification");
     ev.reference = screening_ref;
     ev.write_csv().map_err(SearchError::Io)?;
     let order_held = if verified.len() >= 2 {
