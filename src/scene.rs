@@ -64,6 +64,10 @@ pub struct KfileSource {
     /// use the file's symmetry planes (default true)
     #[serde(default = "yes")]
     pub use_symmetry: bool,
+    /// the parts' *SECTION_SPH CSLH sets h/dx, overriding solver.h_ratio (default true; parts
+    /// giving different CSLH are an error, since the solver uses one smoothing length)
+    #[serde(default = "yes")]
+    pub use_cslh: bool,
 }
 
 fn yes() -> bool {
@@ -354,6 +358,7 @@ impl Scene {
         let mut warnings = Vec::new();
         let mut symmetry = Vec::new();
         let mut gravity = self.body.gravity;
+        let mut h_ratio_from_file: Option<(f64, String)> = None;
         let rho0 = s.rho0;
         let kind_of = |r: Role| match r {
             Role::Fluid => (Kind::Fluid, group::FLUID),
@@ -412,6 +417,24 @@ impl Scene {
                 }
                 // rest volume dx^D: the density that mass implies
                 particles.push(x, v, mass / vol, mass, kind, g);
+            }
+            if k.use_cslh {
+                let used: std::collections::BTreeSet<i64> =
+                    kf.particles.iter().map(|p| p.pid).collect();
+                for pid in used {
+                    if let Some(c) = kf.parts.get(&pid).and_then(|p| p.cslh) {
+                        match &h_ratio_from_file {
+                            Some((c0, from)) if (c0 - c).abs() > 1e-12 => {
+                                return Err(key_err(
+                                    &format!("{key}.use_cslh"),
+                                    format!("part {pid} has CSLH {c} but {from} has {c0}: the solver uses one smoothing length; set use_cslh = false and solver.h_ratio"),
+                                ))
+                            }
+                            Some(_) => {}
+                            None => h_ratio_from_file = Some((c, format!("part {pid} of {}", k.path.display()))),
+                        }
+                    }
+                }
             }
             if k.use_symmetry {
                 for (pt, nrm) in &kf.symmetry_planes {
@@ -547,6 +570,10 @@ impl Scene {
             .expected_speed
             .unwrap_or((2.0 * g_eff * (zmax - zmin).max(dx)).sqrt() + vmax0);
         let c0 = s.c0.unwrap_or(s.c0_factor * v_exp);
+        let s = &SolverOptions {
+            h_ratio: h_ratio_from_file.map(|h| h.0).unwrap_or(s.h_ratio),
+            ..s.clone()
+        };
         let mut params: SimParams<D> = s.params(
             dx,
             c0,

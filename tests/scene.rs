@@ -140,3 +140,29 @@ max = [0.2, 0.0]
     );
     assert!(!out2.exists());
 }
+
+/// A keyword file's *SECTION_SPH CSLH sets the smoothing length (h = CSLH dx), unless the scene
+/// turns it off.
+#[test]
+fn kfile_cslh_sets_the_smoothing_length() {
+    let dir = tempfile::tempdir().unwrap();
+    let k = root().join("tests/data/kfiles/edge/long_format.k");
+    let text = format!(
+        "dim = 3\ndx = 0.05\nend_time = 0.01\n[[kfile]]\npath = {:?}\nmass = \"rho0\"\n",
+        k.display().to_string()
+    );
+    let f = dir.path().join("k.toml");
+    std::fs::write(&f, &text).unwrap();
+    let scene = sloshing_opt::scene::Scene::from_file(&f).unwrap();
+    let p = scene.prepare::<3>(dir.path()).unwrap();
+    assert!(
+        (p.params.h - 1.3 * 0.05).abs() < 1e-12,
+        "h = {}",
+        p.params.h
+    );
+    assert_eq!(p.particles.len(), 6);
+    std::fs::write(&f, text + "use_cslh = false\n").unwrap();
+    let scene = sloshing_opt::scene::Scene::from_file(&f).unwrap();
+    let p = scene.prepare::<3>(dir.path()).unwrap();
+    assert!((p.params.h - 1.2 * 0.05).abs() < 1e-12);
+}
