@@ -376,6 +376,30 @@ fn real(s: &str, params: &HashMap<String, f64>) -> Result<f64, String> {
     }
 }
 
+/// Field j of a split card as a real: None when blank or absent.
+fn opt_real(
+    f: &[Option<String>],
+    j: usize,
+    params: &HashMap<String, f64>,
+) -> Result<Option<f64>, String> {
+    f.get(j)
+        .and_then(|x| x.as_deref())
+        .map(|s| real(s, params))
+        .transpose()
+}
+
+/// Field j of a split card as an integer: None when blank or absent.
+fn opt_int(
+    f: &[Option<String>],
+    j: usize,
+    params: &HashMap<String, f64>,
+) -> Result<Option<i64>, String> {
+    f.get(j)
+        .and_then(|x| x.as_deref())
+        .map(|s| int(s, params))
+        .transpose()
+}
+
 fn int(s: &str, params: &HashMap<String, f64>) -> Result<i64, String> {
     let v = real(s, params)?;
     if v.fract() != 0.0 || v.abs() > 9.0e18 {
@@ -527,18 +551,15 @@ fn parse(r: Reader, units: Units) -> Result<KFile, KError> {
                         continue;
                     };
                     let nid = int(&id, &params).map_err(|m| e(l, format!("NID: {m}")))?;
-                    let pid = match f.get(1).cloned().flatten() {
-                        Some(s) => int(&s, &params).map_err(|m| e(l, format!("PID: {m}")))?,
-                        None => 0,
-                    };
-                    let mass = match f.get(2).cloned().flatten() {
-                        Some(s) => real(&s, &params).map_err(|m| e(l, format!("MASS: {m}")))?,
-                        None => 0.0,
-                    };
-                    let nend = match f.get(3).cloned().flatten() {
-                        Some(s) => int(&s, &params).map_err(|m| e(l, format!("NEND: {m}")))?,
-                        None => 0,
-                    };
+                    let pid = opt_int(&f, 1, &params)
+                        .map_err(|m| e(l, format!("PID: {m}")))?
+                        .unwrap_or(0);
+                    let mass = opt_real(&f, 2, &params)
+                        .map_err(|m| e(l, format!("MASS: {m}")))?
+                        .unwrap_or(0.0);
+                    let nend = opt_int(&f, 3, &params)
+                        .map_err(|m| e(l, format!("NEND: {m}")))?
+                        .unwrap_or(0);
                     let last = if nend > nid { nend } else { nid };
                     if last - nid > 50_000_000 {
                         return Err(e(
@@ -575,10 +596,9 @@ fn parse(r: Reader, units: Units) -> Result<KFile, KError> {
                     };
                     let f = fields(card, &[10, 10, 10, 10, 10, 10, 10, 10])?;
                     let g = |j: usize| -> Result<i64, KError> {
-                        match f.get(j).cloned().flatten() {
-                            Some(s) => int(&s, &params).map_err(|m| e(card, m)),
-                            None => Ok(0),
-                        }
+                        opt_int(&f, j, &params)
+                            .map(|v| v.unwrap_or(0))
+                            .map_err(|m| e(card, m))
                     };
                     let pid = g(0)?;
                     out.parts.insert(
@@ -602,11 +622,7 @@ fn parse(r: Reader, units: Units) -> Result<KFile, KError> {
                 for l in cards.iter().filter(|l| !l.text.trim().is_empty()) {
                     let f = fields(l, &[10, 10, 10, 10, 10, 10, 10, 10])?;
                     let gv = |j: usize| -> Result<Option<f64>, KError> {
-                        f.get(j)
-                            .cloned()
-                            .flatten()
-                            .map(|s| real(&s, &params).map_err(|m| e(l, m)))
-                            .transpose()
+                        opt_real(&f, j, &params).map_err(|m| e(l, m))
                     };
                     let Some(secid) = gv(0)? else { continue };
                     // 0 means the default for CSLH/HMIN/HMAX (Workbench writes 0 everywhere)
@@ -632,19 +648,8 @@ fn parse(r: Reader, units: Units) -> Result<KFile, KError> {
                 };
                 if let Some(l) = cards.iter().find(|l| !l.text.trim().is_empty()) {
                     let f = fields(l, &[10, 10, 10, 10, 10, 10, 10, 10])?;
-                    let mid = f
-                        .first()
-                        .cloned()
-                        .flatten()
-                        .map(|s| int(&s, &params).map_err(|m| e(l, m)))
-                        .transpose()?
-                        .unwrap_or(0);
-                    let ro = f
-                        .get(1)
-                        .cloned()
-                        .flatten()
-                        .map(|s| real(&s, &params).map_err(|m| e(l, m)))
-                        .transpose()?;
+                    let mid = opt_int(&f, 0, &params).map_err(|m| e(l, m))?.unwrap_or(0);
+                    let ro = opt_real(&f, 1, &params).map_err(|m| e(l, m))?;
                     if let Some(ro) = ro {
                         mats.insert(mid, ro * mf / (lf * lf * lf));
                     }
@@ -700,12 +705,9 @@ fn parse(r: Reader, units: Units) -> Result<KFile, KError> {
                 }
                 let f1 = fields(data[0], &[10, 10, 10, 10, 10])?;
                 let g = |j: usize| -> Result<i64, KError> {
-                    f1.get(j)
-                        .cloned()
-                        .flatten()
-                        .map(|s| int(&s, &params).map_err(|m| e(data[0], m)))
-                        .transpose()
+                    opt_int(&f1, j, &params)
                         .map(|x| x.unwrap_or(0))
+                        .map_err(|m| e(data[0], m))
                 };
                 let (nsid, boxid) = (g(0)?, g(2)?);
                 let f2 = fields(data[1], &[10, 10, 10, 10, 10, 10])?;
@@ -729,13 +731,7 @@ fn parse(r: Reader, units: Units) -> Result<KFile, KError> {
                 };
                 if let Some(l) = cards.iter().find(|l| !l.text.trim().is_empty()) {
                     let f = fields(l, &[10, 10, 10, 10, 10, 10, 10])?;
-                    let id = f
-                        .first()
-                        .cloned()
-                        .flatten()
-                        .map(|s| int(&s, &params).map_err(|m| e(l, m)))
-                        .transpose()?
-                        .unwrap_or(0);
+                    let id = opt_int(&f, 0, &params).map_err(|m| e(l, m))?.unwrap_or(0);
                     let mut b = [0.0; 6];
                     for (j, x) in b.iter_mut().enumerate() {
                         if let Some(Some(s)) = f.get(1 + j) {
@@ -748,19 +744,9 @@ fn parse(r: Reader, units: Units) -> Result<KFile, KError> {
             "LOAD_BODY_Z" => {
                 if let Some(l) = data.first() {
                     let f = fields(l, &[10, 10, 10, 10, 10, 10, 10])?;
-                    let lcid = f
-                        .first()
-                        .cloned()
-                        .flatten()
-                        .map(|s| int(&s, &params).map_err(|m| e(l, m)))
-                        .transpose()?
-                        .unwrap_or(0);
-                    let sf = f
-                        .get(1)
-                        .cloned()
-                        .flatten()
-                        .map(|s| real(&s, &params).map_err(|m| e(l, m)))
-                        .transpose()?
+                    let lcid = opt_int(&f, 0, &params).map_err(|m| e(l, m))?.unwrap_or(0);
+                    let sf = opt_real(&f, 1, &params)
+                        .map_err(|m| e(l, m))?
                         .unwrap_or(1.0);
                     load_z = Some((lcid, sf, loc(l)));
                 }
@@ -779,12 +765,9 @@ fn parse(r: Reader, units: Units) -> Result<KFile, KError> {
                 if let Some(l) = cards.first() {
                     let f = fields(l, &[10, 10, 10, 10, 10, 10, 10, 10])?;
                     let gv = |j: usize, d: f64| -> Result<f64, KError> {
-                        f.get(j)
-                            .cloned()
-                            .flatten()
-                            .map(|s| real(&s, &params).map_err(|m| e(l, m)))
-                            .transpose()
+                        opt_real(&f, j, &params)
                             .map(|x| x.unwrap_or(d))
+                            .map_err(|m| e(l, m))
                     };
                     let lcid = gv(0, 0.0)? as i64;
                     let sfo = gv(3, 1.0)?;
@@ -793,12 +776,8 @@ fn parse(r: Reader, units: Units) -> Result<KFile, KError> {
                     // the value at the first abscissa (gravity curves are constant)
                     if let Some(p) = cards.get(1) {
                         let pf = fields(p, &[20, 20])?;
-                        let o = pf
-                            .get(1)
-                            .cloned()
-                            .flatten()
-                            .map(|s| real(&s, &params).map_err(|m| e(p, m)))
-                            .transpose()?
+                        let o = opt_real(&pf, 1, &params)
+                            .map_err(|m| e(p, m))?
                             .unwrap_or(0.0);
                         curves.insert(lcid, sfo * (o + offo));
                     }
