@@ -20,6 +20,10 @@ pub const CASES: [&str; 5] = [
     "dambreak-3d-dsph",
 ];
 
+/// Extra cases for the cost-per-particle scaling, run only by name: the 3D tank at about 10,000
+/// and about 1,000,000 particles.
+pub const SCALING_CASES: [&str; 2] = ["tank-3d-10k", "tank-3d-1m"];
+
 /// One result row.
 #[derive(Clone, Debug, Serialize)]
 pub struct BenchResult {
@@ -161,11 +165,15 @@ pub fn bench_case(case: &str, steps: usize) -> Result<BenchResult, String> {
         "tank-3d-4x" => {
             tank_case::<3>(0.005 / 4f64.cbrt()).and_then(|(p, q)| run(case, p, q, steps, threads))
         }
+        // particle counts scale about as dx^-3 (86,280 at 5 mm, walls included)
+        "tank-3d-10k" => tank_case::<3>(0.0125).and_then(|(p, q)| run(case, p, q, steps, threads)),
+        "tank-3d-1m" => tank_case::<3>(0.0019).and_then(|(p, q)| run(case, p, q, steps, threads)),
         "tank-2d" => tank_case::<2>(0.0025).and_then(|(p, q)| run(case, p, q, steps, threads)),
         "dambreak-3d-dsph" => dambreak_case().and_then(|(p, q)| run(case, p, q, steps, threads)),
         _ => Err(format!(
-            "unknown case {case}: use one of {}",
-            CASES.join(", ")
+            "unknown case {case}: use one of {}, {}",
+            CASES.join(", "),
+            SCALING_CASES.join(", ")
         )),
     }
 }

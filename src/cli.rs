@@ -81,7 +81,8 @@ pub struct ValidateArgs {
 /// Arguments of `bench`.
 #[derive(clap::Args, Debug)]
 pub struct BenchArgs {
-    /// Case: tank-3d, tank-3d-2x, tank-3d-4x, tank-2d, dambreak-3d-dsph [default: all].
+    /// Case: tank-3d, tank-3d-2x, tank-3d-4x, tank-2d, dambreak-3d-dsph [default: these five];
+    /// for the scaling ends also tank-3d-10k and tank-3d-1m.
     pub case: Option<String>,
     /// Worker threads [default: all cores].
     #[arg(long)]

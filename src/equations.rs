@@ -52,28 +52,30 @@ impl Tait {
     }
 }
 
-/// Continuity equation term (Monaghan 1992): d rho_i/dt += m_j v_ij . grad W.
+// The pair terms below take what the force loop computes once per pair: the kernel gradient
+// written as grad W = F r_ij with F = (1/r) dW/dr, so that r_ij . grad W = F r^2 and
+// v_ij . grad W = F (v_ij . r_ij); q^-1 = 1/(r^2 + 0.01 h^2); and the reciprocal densities.
+
+/// Continuity equation term (Monaghan 1992): d rho_i/dt += m_j v_ij . grad W
+/// = m_j F (v_ij . r_ij).
 #[inline(always)]
-pub fn continuity<const D: usize>(m_j: f64, vij: &SVector<f64, D>, gw: &SVector<f64, D>) -> f64 {
-    m_j * vij.dot(gw)
+pub fn continuity(m_j: f64, f_w: f64, v_dot_r: f64) -> f64 {
+    m_j * f_w * v_dot_r
 }
 
 /// Density diffusion (delta-SPH, Molteni & Colagrossi 2009, Comput. Phys. Commun. 180, 861):
-/// d rho_i/dt += delta h c0 * 2 (rho_j - rho_i) (r_ji . grad W)/(r^2 + 0.01 h^2) * m_j/rho_j.
+/// d rho_i/dt += delta h c0 * 2 (rho_j - rho_i) (r_ji . grad W)/(r^2 + 0.01 h^2) * m_j/rho_j,
+/// with r_ji . grad W = -F r^2 and V_j = m_j/rho_j.
 #[inline(always)]
-#[allow(clippy::too_many_arguments)]
-pub fn density_diffusion<const D: usize>(
+pub fn density_diffusion(
     delta_h_c0: f64,
     rho_i: f64,
     rho_j: f64,
-    m_j: f64,
-    rij: &SVector<f64, D>,
-    r2: f64,
-    eta2: f64,
-    gw: &SVector<f64, D>,
+    vol_j: f64,
+    f_w_r2: f64,
+    inv_q: f64,
 ) -> f64 {
-    // r_ji . grad W = -r_ij . grad W
-    delta_h_c0 * 2.0 * (rho_j - rho_i) * (-rij.dot(gw)) / (r2 + eta2) * m_j / rho_j
+    delta_h_c0 * 2.0 * (rho_j - rho_i) * (-f_w_r2) * inv_q * vol_j
 }
 
 /// Symmetric pressure gradient (Monaghan 1992):
@@ -85,44 +87,34 @@ pub fn pressure_factor(m_j: f64, p_over_rho2_i: f64, p_over_rho2_j: f64) -> f64 
 }
 
 /// Laminar viscosity (Morris, Fox & Zhu 1997, J. Comput. Phys. 136, 214):
-/// dv_i/dt += m_j (mu_i + mu_j) (r_ij . grad W) / (rho_i rho_j (r^2 + 0.01 h^2)) v_ij.
-/// Returns the scalar factor multiplying v_ij.
+/// dv_i/dt += m_j (mu_i + mu_j) (r_ij . grad W) / (rho_i rho_j (r^2 + 0.01 h^2)) v_ij,
+/// with r_ij . grad W = F r^2. Returns the scalar factor multiplying v_ij.
 #[inline(always)]
-#[allow(clippy::too_many_arguments)]
-pub fn morris_viscosity_factor<const D: usize>(
+pub fn morris_viscosity_factor(
     m_j: f64,
     mu_sum: f64,
-    rho_i: f64,
-    rho_j: f64,
-    rij: &SVector<f64, D>,
-    r2: f64,
-    eta2: f64,
-    gw: &SVector<f64, D>,
+    inv_rho_i: f64,
+    inv_rho_j: f64,
+    f_w_r2: f64,
+    inv_q: f64,
 ) -> f64 {
-    m_j * mu_sum * rij.dot(gw) / (rho_i * rho_j * (r2 + eta2))
+    m_j * mu_sum * f_w_r2 * inv_rho_i * inv_rho_j * inv_q
 }
 
 /// Monaghan artificial viscosity (Monaghan 1992, Annu. Rev. Astron. Astrophys. 30, 543):
 /// Pi_ij = -alpha c0 mu_ij / rho_mean for v_ij . r_ij < 0, with mu_ij = h v_ij.r_ij/(r^2 + 0.01h^2);
-/// dv_i/dt += -m_j Pi_ij grad W. Returns the factor multiplying grad W (zero for receding pairs).
+/// dv_i/dt += -m_j Pi_ij grad W. Returns the factor multiplying grad W (zero for receding pairs;
+/// written without a branch: approaching and receding pairs are mixed at random).
 #[inline(always)]
-#[allow(clippy::too_many_arguments)]
-pub fn artificial_viscosity_factor<const D: usize>(
+pub fn artificial_viscosity_factor(
     m_j: f64,
     alpha_c0_h: f64,
-    rho_mean: f64,
-    vij: &SVector<f64, D>,
-    rij: &SVector<f64, D>,
-    r2: f64,
-    eta2: f64,
+    inv_rho_mean: f64,
+    v_dot_r: f64,
+    inv_q: f64,
 ) -> f64 {
-    let vr = vij.dot(rij);
-    if vr >= 0.0 {
-        return 0.0;
-    }
-    let mu = vr / (r2 + eta2); // times h, folded into alpha_c0_h
-    let pi = -alpha_c0_h * mu / rho_mean;
-    -m_j * pi
+    let mu = v_dot_r.min(0.0) * inv_q; // times h, folded into alpha_c0_h
+    m_j * alpha_c0_h * mu * inv_rho_mean
 }
 
 /// Monaghan (1994, J. Comput. Phys. 110, 399) repulsive boundary force per unit mass on a fluid

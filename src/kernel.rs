@@ -80,10 +80,11 @@ pub struct Kernel<const D: usize> {
     kind: KernelKind,
     h: f64,
     support: f64,
-    /// Length scale of the profile: h for cubic/Wendland/Gaussian, R = support for the others.
-    scale: f64,
+    /// 1 / the length scale of the profile (h for cubic/Wendland/Gaussian, R = support for the
+    /// others)
     inv_scale: f64,
-    sigma: f64,
+    /// sigma times the power of the scale the constants leave out (see [`Kernel::new`])
+    amp: f64,
 }
 
 impl<const D: usize> Kernel<D> {
@@ -160,13 +161,20 @@ impl<const D: usize> Kernel<D> {
         };
         // Poly6 and Spiky constants above are the usual ones written for support R; Poly6's
         // polynomial is in r^2 - so its constant carries R^9 (3D) / R^8 (2D).
+        // Amplitude that turns the dimensionless profile into W: sigma times the power of the
+        // scale the constants above leave out (Poly6 and Spiky constants are quoted for
+        // dimensional polynomials (R^2 - r^2)^3 and (R - r)^3).
+        let amp = match kind {
+            KernelKind::Poly6 => sigma * scale.powi(6),
+            KernelKind::Spiky => sigma * scale.powi(3),
+            _ => sigma,
+        };
         Kernel {
             kind,
             h,
             support,
-            scale,
             inv_scale: 1.0 / scale,
-            sigma,
+            amp,
         }
     }
 
@@ -183,65 +191,25 @@ impl<const D: usize> Kernel<D> {
         self.support
     }
 
-    /// Profile f(s), f'(s), f''(s) with s = r / scale (dimensionless), for s inside the support.
-    #[inline(always)]
-    fn profile(&self, s: f64) -> (f64, f64, f64) {
-        match self.kind {
-            KernelKind::CubicSpline => {
-                if s < 1.0 {
-                    (
-                        1.0 - 1.5 * s * s + 0.75 * s * s * s,
-                        -3.0 * s + 2.25 * s * s,
-                        -3.0 + 4.5 * s,
-                    )
-                } else {
-                    let t = 2.0 - s;
-                    (0.25 * t * t * t, -0.75 * t * t, 1.5 * t)
-                }
-            }
-            KernelKind::WendlandC2 => {
-                let t = 1.0 - 0.5 * s;
-                let t2 = t * t;
-                (
-                    t2 * t2 * (2.0 * s + 1.0),
-                    -5.0 * s * t2 * t,
-                    t2 * (10.0 * s - 5.0),
-                )
-            }
-            KernelKind::Poly6 => {
-                // in units of R: (1 - s^2)^3; sigma carries R^6 / R^9 etc.
-                let t = 1.0 - s * s;
-                (t * t * t, -6.0 * s * t * t, t * (30.0 * s * s - 6.0))
-            }
-            KernelKind::Spiky => {
-                let t = 1.0 - s;
-                (t * t * t, -3.0 * t * t, 6.0 * t)
-            }
-            KernelKind::Lucy => {
-                let t = 1.0 - s;
-                (
-                    (1.0 + 3.0 * s) * t * t * t,
-                    -12.0 * s * t * t,
-                    t * (36.0 * s - 12.0),
-                )
-            }
-            KernelKind::Gaussian => {
-                let e = (-s * s).exp();
-                (e, -2.0 * s * e, (4.0 * s * s - 2.0) * e)
-            }
-        }
-    }
-
-    /// Amplitude that turns the dimensionless profile into W: sigma times the power of the scale
-    /// the constants above leave out (Poly6 and Spiky constants are quoted for dimensional
-    /// polynomials (R^2 - r^2)^3 and (R - r)^3).
+    /// The amplitude that turns the dimensionless profile into W (1/m^D).
     #[inline(always)]
     fn amplitude(&self) -> f64 {
-        match self.kind {
-            KernelKind::Poly6 => self.sigma * self.scale.powi(6),
-            KernelKind::Spiky => self.sigma * self.scale.powi(3),
-            _ => self.sigma,
-        }
+        self.amp
+    }
+
+    /// Profile f(s), f'(s), f''(s) with s = r / scale, for s inside the support.
+    #[inline(always)]
+    fn profile(&self, s: f64) -> (f64, f64, f64) {
+        profile(self.kind, s)
+    }
+
+    /// (1/r) dW/dr (1/m^(D+2)) for 0 < r < support, with the kernel kind fixed at compile time
+    /// by `S` (the force loop is compiled once per kernel so the profile is inlined without a
+    /// branch on the kind). grad_i W = r_ij * dw_dr_over_r_as(r, 1/r). `S::KIND` must be this
+    /// kernel's kind: the caller dispatches on [`Kernel::kind`].
+    #[inline(always)]
+    pub fn dw_dr_over_r_as<S: Shape>(&self, r: f64, inv_r: f64) -> f64 {
+        self.amp * profile(S::KIND, r * self.inv_scale).1 * self.inv_scale * inv_r
     }
 
     /// W(r) (1/m^D).
@@ -290,6 +258,79 @@ impl<const D: usize> Kernel<D> {
         let rr = r.max(1e-9 * self.h);
         self.d2w_dr2(rr) + (D as f64 - 1.0) * self.dw_dr(rr) / rr
     }
+}
+
+/// Profile f(s), f'(s), f''(s) of a kernel kind, s = r / scale (dimensionless), for s inside the
+/// support. With a constant `kind` the match folds away.
+#[inline(always)]
+fn profile(kind: KernelKind, s: f64) -> (f64, f64, f64) {
+    match kind {
+        KernelKind::CubicSpline => {
+            // M4 = ((2 - s)^3 - 4 (1 - s)^3_+) / 4: both pieces from one expression, without a
+            // branch that neighbours on either side of s = 1 would mispredict
+            let t = 2.0 - s;
+            let u = (1.0 - s).max(0.0);
+            (
+                0.25 * t * t * t - u * u * u,
+                -0.75 * t * t + 3.0 * u * u,
+                1.5 * t - 6.0 * u,
+            )
+        }
+        KernelKind::WendlandC2 => {
+            let t = 1.0 - 0.5 * s;
+            let t2 = t * t;
+            (
+                t2 * t2 * (2.0 * s + 1.0),
+                -5.0 * s * t2 * t,
+                t2 * (10.0 * s - 5.0),
+            )
+        }
+        KernelKind::Poly6 => {
+            // in units of R: (1 - s^2)^3; sigma carries R^6 / R^9 etc.
+            let t = 1.0 - s * s;
+            (t * t * t, -6.0 * s * t * t, t * (30.0 * s * s - 6.0))
+        }
+        KernelKind::Spiky => {
+            let t = 1.0 - s;
+            (t * t * t, -3.0 * t * t, 6.0 * t)
+        }
+        KernelKind::Lucy => {
+            let t = 1.0 - s;
+            (
+                (1.0 + 3.0 * s) * t * t * t,
+                -12.0 * s * t * t,
+                t * (36.0 * s - 12.0),
+            )
+        }
+        KernelKind::Gaussian => {
+            let e = (-s * s).exp();
+            (e, -2.0 * s * e, (4.0 * s * s - 2.0) * e)
+        }
+    }
+}
+
+/// A kernel kind known at compile time (the zero-sized types in [`shape`]), so that the force
+/// loop is monomorphised per kernel.
+pub trait Shape: Copy + Send + Sync {
+    /// the kind
+    const KIND: KernelKind;
+}
+
+/// Zero-sized compile-time kernel kinds.
+pub mod shape {
+    use super::{KernelKind, Shape};
+    macro_rules! shapes {
+        ($($name:ident => $kind:ident),*) => {$(
+            #[doc = concat!("The ", stringify!($kind), " kernel at compile time.")]
+            #[derive(Clone, Copy, Debug)]
+            pub struct $name;
+            impl Shape for $name {
+                const KIND: KernelKind = KernelKind::$kind;
+            }
+        )*};
+    }
+    shapes!(Cubic => CubicSpline, Wendland => WendlandC2, Poly6 => Poly6, Spiky => Spiky,
+        Lucy => Lucy, Gaussian => Gaussian);
 }
 
 #[cfg(test)]
@@ -365,7 +406,7 @@ mod tests {
         } else {
             2.0 * PI * s
         };
-        let flux = area * k.amplitude() * k.profile(s / k.scale).1 / k.scale;
+        let flux = area * k.amplitude() * k.profile(s * k.inv_scale).1 * k.inv_scale;
         assert!(
             (res[3] - flux).abs() * h * h < 2e-2,
             "{kind:?} {D}D Laplacian integrates to {} (expected flux {})",
@@ -447,5 +488,33 @@ mod tests {
             check_derivatives::<2>(kind);
             check_derivatives::<3>(kind);
         }
+    }
+
+    fn check_shape<S: Shape, const D: usize>() {
+        let k = Kernel::<D>::new(S::KIND, 0.013);
+        for i in 1..200 {
+            let r = k.support() * i as f64 / 200.0;
+            let want = k.dw_dr(r) / r;
+            let got = k.dw_dr_over_r_as::<S>(r, 1.0 / r);
+            assert!(
+                (got - want).abs() <= 1e-12 * want.abs().max(1e-300),
+                "{:?} D={D} r={r}: {got} vs {want}",
+                S::KIND
+            );
+        }
+    }
+
+    #[test]
+    fn compile_time_shapes_match_runtime_kernels() {
+        fn both<S: Shape>() {
+            check_shape::<S, 2>();
+            check_shape::<S, 3>();
+        }
+        both::<shape::Cubic>();
+        both::<shape::Wendland>();
+        both::<shape::Poly6>();
+        both::<shape::Spiky>();
+        both::<shape::Lucy>();
+        both::<shape::Gaussian>();
     }
 }

@@ -1,10 +1,12 @@
 //! O(N) cell-list neighbour search.
 //!
 //! The domain's bounding box is cut into cubic cells of edge `cell_size` (the kernel support), the
-//! particles are counting-sorted by cell (x fastest), and a query visits the 3^D cells around a
-//! point. Cells adjacent in x are adjacent in memory, so a query reads 3^(D-1) contiguous runs of
-//! particles. All buffers are kept between builds: a rebuild allocates nothing once the particle
-//! count and the grid size have been seen.
+//! particles are counting-sorted by cell, and a query visits the cells around a point. The cell
+//! key orders the axes so that the axis with the most cells varies slowest (the "slab" axis,
+//! see [`CellGrid::slab_start`]) and the first other axis fastest: cells adjacent along the
+//! fastest axis are adjacent in memory, so a query reads 3^(D-1) contiguous runs of particles. All
+//! buffers are kept between builds: a rebuild allocates nothing once the particle count and the
+//! grid size have been seen.
 
 use nalgebra::SVector;
 
@@ -26,6 +28,13 @@ pub struct CellGrid<const D: usize> {
     inv_cell: f64,
     origin: [f64; D],
     dims: [usize; D],
+    /// the axes in key order, fastest first: `axes[0]` runs along the rows, `axes[D - 1]` (the
+    /// axis with the most cells) is the slab axis
+    axes: [usize; D],
+    /// key stride of each axis (1 for `axes[0]`)
+    stride: [usize; D],
+    /// extent (m) along each axis of what the slabs should divide best (the liquid), if known
+    slab_hint: Option<[f64; D]>,
     /// `cell_start[c]..cell_start[c + 1]` are the (sorted) particles of cell c.
     cell_start: Vec<u32>,
     /// cell of each particle in the input order
@@ -37,11 +46,20 @@ pub struct CellGrid<const D: usize> {
 impl<const D: usize> CellGrid<D> {
     /// An empty grid with the given cell size (m).
     pub fn new(cell_size: f64) -> Self {
+        let mut axes = [0; D];
+        let mut stride = [1; D];
+        for a in 0..D {
+            axes[a] = a;
+            stride[a] = if a == 0 { 1 } else { stride[a - 1] };
+        }
         CellGrid {
             cell_size,
             inv_cell: 1.0 / cell_size,
             origin: [0.0; D],
             dims: [1; D],
+            axes,
+            stride,
+            slab_hint: None,
             cell_start: Vec::new(),
             keys: Vec::new(),
             perm: Vec::new(),
@@ -67,6 +85,13 @@ impl<const D: usize> CellGrid<D> {
     #[inline(always)]
     fn cell_coord(&self, x: &SVector<f64, D>, axis: usize) -> i64 {
         ((x[axis] - self.origin[axis]) * self.inv_cell).floor() as i64
+    }
+
+    /// Make the next builds choose as slab axis the one along which `extent` (m) is largest,
+    /// rather than the one with most cells: the slabs are the units of parallel work of the
+    /// force loop, so they should cut the liquid, not the empty tank, into many pieces.
+    pub fn set_slab_hint(&mut self, extent: [f64; D]) {
+        self.slab_hint = Some(extent);
     }
 
     /// Build the grid for `pos` and compute the permutation that sorts them by cell.
@@ -104,17 +129,38 @@ impl<const D: usize> CellGrid<D> {
             self.origin[a] = lo[a];
             self.dims[a] = (((hi[a] - lo[a]) * self.inv_cell).floor() as usize) + 1;
         }
+        // the slab axis (slowest) is the one with most cells, or the largest hinted extent
+        // (ties: the higher axis); the others follow in increasing order, the first fastest
+        let weight: [f64; D] = match self.slab_hint {
+            Some(e) => e,
+            None => std::array::from_fn(|a| self.dims[a] as f64),
+        };
+        let mut slow = D - 1;
+        for a in (0..D).rev() {
+            if weight[a] > weight[slow] {
+                slow = a;
+            }
+        }
+        let mut k = 0;
+        for a in 0..D {
+            if a != slow {
+                self.axes[k] = a;
+                k += 1;
+            }
+        }
+        self.axes[D - 1] = slow;
+        let mut st = 1;
+        for k in 0..D {
+            self.stride[self.axes[k]] = st;
+            st *= self.dims[self.axes[k]];
+        }
         let ncell: usize = self.dims.iter().product();
         self.cell_start.clear();
         self.cell_start.resize(ncell + 1, 0);
         self.keys.clear();
         self.keys.reserve(n);
         for p in pos {
-            let mut key = 0usize;
-            for a in (0..D).rev() {
-                let c = (self.cell_coord(p, a).max(0) as usize).min(self.dims[a] - 1);
-                key = key * self.dims[a] + c;
-            }
+            let key = self.key_of(p);
             self.keys.push(key as u32);
             self.cell_start[key + 1] += 1;
         }
@@ -139,6 +185,17 @@ impl<const D: usize> CellGrid<D> {
         Ok(())
     }
 
+    /// The cell key of a point (clamped to the grid).
+    #[inline(always)]
+    fn key_of(&self, x: &SVector<f64, D>) -> usize {
+        let mut key = 0usize;
+        for a in 0..D {
+            let c = (self.cell_coord(x, a).max(0) as usize).min(self.dims[a] - 1);
+            key += c * self.stride[a];
+        }
+        key
+    }
+
     /// Heap bytes of the grid's buffers.
     pub fn heap_bytes(&self) -> usize {
         4 * (self.cell_start.capacity() + self.keys.capacity() + self.perm.capacity())
@@ -152,6 +209,25 @@ impl<const D: usize> CellGrid<D> {
     /// Sorted particle indices of cell `c`.
     pub fn cell_range(&self, c: usize) -> std::ops::Range<usize> {
         self.cell_start[c] as usize..self.cell_start[c + 1] as usize
+    }
+
+    /// Cell layers per slab for a query radius: ceil(radius / cell size), so that a particle's
+    /// neighbours within `radius` lie in its own slab or the two next to it.
+    pub fn slab_layers(&self, radius: f64) -> usize {
+        ((radius * self.inv_cell).ceil() as usize).max(1)
+    }
+
+    /// Number of slabs (groups of [`CellGrid::slab_layers`] cell layers across the slab axis).
+    pub fn slab_count(&self, radius: f64) -> usize {
+        self.dims[self.axes[D - 1]].div_ceil(self.slab_layers(radius))
+    }
+
+    /// First sorted particle index of slab `k` (k = slab_count gives the particle count). The
+    /// particles of a slab are contiguous, slab after slab.
+    pub fn slab_start(&self, k: usize, radius: f64) -> usize {
+        let slow = self.axes[D - 1];
+        let layer = (k * self.slab_layers(radius)).min(self.dims[slow]);
+        self.cell_start[layer * self.stride[slow]] as usize
     }
 
     /// Whether any cell of the block of cells within `radius` of `x` satisfies `f(cell)`.
@@ -175,10 +251,7 @@ impl<const D: usize> CellGrid<D> {
         }
         let mut idx = lo;
         loop {
-            let mut cell = 0usize;
-            for a in (0..D).rev() {
-                cell = cell * self.dims[a] + idx[a];
-            }
+            let cell: usize = idx.iter().zip(&self.stride).map(|(c, s)| c * s).sum();
             if f(cell) {
                 return true;
             }
@@ -200,15 +273,40 @@ impl<const D: usize> CellGrid<D> {
     /// Visit every particle j of the sorted set `pos` with |x - x_j| < `radius` (any radius; the
     /// grid's cell size is best between radius/2 and radius). `f(j, x - x_j, |x - x_j|^2)`.
     ///
-    /// The cells within `radius` are visited as rows along x: a row whose y(-z) slab lies
-    /// farther than `radius` is skipped, and each row is trimmed in x to the chord of the sphere,
-    /// so with cells of half the radius about half the particles visited are neighbours.
+    /// The cells within `radius` are visited as rows along the fastest axis: a row whose slab in
+    /// the other axes lies farther than `radius` is skipped, and each row is trimmed to the chord
+    /// of the sphere.
     #[inline(always)]
     pub fn for_each_neighbor<F: FnMut(usize, SVector<f64, D>, f64)>(
         &self,
         pos: &[SVector<f64, D>],
         x: &SVector<f64, D>,
         radius: f64,
+        f: F,
+    ) {
+        self.rows(pos, x, radius, None, f)
+    }
+
+    /// Visit the neighbours j > i of the sorted particle i (|x_i - x_j| < `radius`): each pair
+    /// once, from its lower index. Only the rows at or after i's own row are scanned.
+    #[inline(always)]
+    pub fn for_each_forward_neighbor<F: FnMut(usize, SVector<f64, D>, f64)>(
+        &self,
+        pos: &[SVector<f64, D>],
+        i: usize,
+        radius: f64,
+        f: F,
+    ) {
+        self.rows(pos, &pos[i], radius, Some(i), f)
+    }
+
+    #[inline(always)]
+    fn rows<F: FnMut(usize, SVector<f64, D>, f64)>(
+        &self,
+        pos: &[SVector<f64, D>],
+        x: &SVector<f64, D>,
+        radius: f64,
+        after: Option<usize>,
         mut f: F,
     ) {
         let r2max = radius * radius;
@@ -225,57 +323,79 @@ impl<const D: usize> CellGrid<D> {
             lo[a] = l.max(0) as usize;
             hi[a] = (u.min(self.dims[a] as i64 - 1)) as usize;
         }
+        let own_row = match after {
+            Some(_) => self.key_of(x) - self.key_of(x) % self.dims[self.axes[0]],
+            None => 0,
+        };
+        let ra = self.axes[0];
         let cs = self.cell_size;
         let mut idx = lo;
+        if after.is_some() {
+            // rows of lower slab-axis coordinate all come before i's row in key order
+            let slow = self.axes[D - 1];
+            idx[slow] = (self.cell_coord(x, slow).max(0) as usize).min(self.dims[slow] - 1);
+        }
         loop {
-            // squared distance from x to this row's slab in the axes other than x
-            let mut d2 = 0.0;
-            for a in 1..D {
-                let c0 = self.origin[a] + idx[a] as f64 * cs;
-                let d = if x[a] < c0 {
-                    c0 - x[a]
-                } else if x[a] > c0 + cs {
-                    x[a] - c0 - cs
-                } else {
-                    0.0
-                };
-                d2 += d * d;
+            let mut base = 0usize;
+            for k in 1..D {
+                let a = self.axes[k];
+                base += idx[a] * self.stride[a];
             }
-            if d2 < r2max {
+            let skip_row = after.is_some() && base < own_row;
+            // squared distance from x to this row's slab in the axes other than the row axis
+            let mut d2 = 0.0;
+            if !skip_row {
+                for k in 1..D {
+                    let a = self.axes[k];
+                    let c0 = self.origin[a] + idx[a] as f64 * cs;
+                    let d = if x[a] < c0 {
+                        c0 - x[a]
+                    } else if x[a] > c0 + cs {
+                        x[a] - c0 - cs
+                    } else {
+                        0.0
+                    };
+                    d2 += d * d;
+                }
+            }
+            if !skip_row && d2 < r2max {
                 let rx = (r2max - d2).sqrt() * (1.0 + 1e-12);
-                let x0 = ((x[0] - rx - self.origin[0]) * self.inv_cell).floor() as i64;
-                let x1 = ((x[0] + rx - self.origin[0]) * self.inv_cell).floor() as i64;
-                let x0 = x0.max(lo[0] as i64) as usize;
-                let x1 = x1.min(hi[0] as i64);
+                let x0 = ((x[ra] - rx - self.origin[ra]) * self.inv_cell).floor() as i64;
+                let x1 = ((x[ra] + rx - self.origin[ra]) * self.inv_cell).floor() as i64;
+                let x0 = x0.max(lo[ra] as i64) as usize;
+                let x1 = x1.min(hi[ra] as i64);
                 if x1 >= x0 as i64 {
-                    let mut base = 0usize;
-                    for a in (1..D).rev() {
-                        base = base * self.dims[a] + idx[a];
-                    }
-                    base *= self.dims[0];
-                    let start = self.cell_start[base + x0] as usize;
+                    let mut start = self.cell_start[base + x0] as usize;
                     let end = self.cell_start[base + x1 as usize + 1] as usize;
-                    for (j, pj) in pos[start..end].iter().enumerate() {
-                        let d = x - pj;
-                        let r2 = d.norm_squared();
-                        if r2 < r2max {
-                            f(start + j, d, r2);
+                    if let Some(i) = after {
+                        if base == own_row {
+                            start = start.max(i + 1);
+                        }
+                    }
+                    if start < end {
+                        for (j, pj) in pos[start..end].iter().enumerate() {
+                            let d = x - pj;
+                            let r2 = d.norm_squared();
+                            if r2 < r2max {
+                                f(start + j, d, r2);
+                            }
                         }
                     }
                 }
             }
             // next row
-            let mut a = 1;
+            let mut k = 1;
             loop {
-                if a >= D {
+                if k >= D {
                     return;
                 }
+                let a = self.axes[k];
                 idx[a] += 1;
                 if idx[a] <= hi[a] {
                     break;
                 }
                 idx[a] = lo[a];
-                a += 1;
+                k += 1;
             }
         }
     }
@@ -323,10 +443,49 @@ mod tests {
         out
     }
 
+    /// Pairs from the forward query, and a check that a forward neighbour lies in i's slab or
+    /// the next.
+    fn forward_pairs<const D: usize>(
+        pos: &[SVector<f64, D>],
+        radius: f64,
+        cell: f64,
+    ) -> Vec<(usize, usize)> {
+        let mut g = CellGrid::<D>::new(cell);
+        g.build(pos).unwrap();
+        let sorted: Vec<_> = g.perm().iter().map(|&k| pos[k as usize]).collect();
+        let ns = g.slab_count(radius);
+        let slab_of = |k: usize| (0..ns).find(|&s| k < g.slab_start(s + 1, radius)).unwrap();
+        assert_eq!(g.slab_start(0, radius), 0);
+        assert_eq!(g.slab_start(ns, radius), pos.len());
+        let mut out = Vec::new();
+        for k in 0..sorted.len() {
+            g.for_each_forward_neighbor(&sorted, k, radius, |j, d, r2| {
+                assert!(j > k);
+                assert!((d - (sorted[k] - sorted[j])).norm() == 0.0 && r2 < radius * radius);
+                let (sk, sj) = (slab_of(k), slab_of(j));
+                assert!(sj == sk || sj == sk + 1, "slabs {sk} -> {sj}");
+                let (a, b) = (g.perm()[k] as usize, g.perm()[j] as usize);
+                out.push((a.min(b), a.max(b)));
+            });
+        }
+        out.sort();
+        out
+    }
+
     fn random_cloud<const D: usize>(seed: u64, n: usize, radius: f64) -> Vec<SVector<f64, D>> {
         let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
         let mut pos: Vec<SVector<f64, D>> = (0..n)
-            .map(|_| SVector::<f64, D>::from_fn(|_, _| rng.gen_range(-0.3..0.7)))
+            .map(|_| {
+                // stretch one axis so that the slab axis is not always the last
+                SVector::<f64, D>::from_fn(|a, _| {
+                    let stretch = if a as u64 == seed % D as u64 {
+                        1.8
+                    } else {
+                        1.0
+                    };
+                    stretch * rng.gen_range(-0.3..0.7)
+                })
+            })
             .collect();
         // add partners at exactly radius (1 -/+ 1e-9) in random directions
         for i in 0..n / 4 {
@@ -349,6 +508,10 @@ mod tests {
             let gp = grid_pairs(&pos, radius, cell);
             assert_eq!(gp.len(), bf.len(), "{D}D, cell {cell}: pair counts differ");
             assert_eq!(gp, bf, "{D}D, cell {cell}: pair sets differ");
+        }
+        for cell in [radius, 0.5 * radius] {
+            let fp = forward_pairs(&pos, radius, cell);
+            assert_eq!(fp, bf, "{D}D, cell {cell}: forward pair sets differ");
         }
         let gp = grid_pairs(&pos, radius, 0.5 * radius);
         // the planted partners: inside at (1 - 1e-9), outside at (1 + 1e-9)

@@ -11,7 +11,7 @@
 //!    time step dt = C min(h/(c0 + v_max), sqrt(h/|a|_max), h^2/nu).
 
 use crate::equations::{self, Tait};
-use crate::kernel::{Kernel, KernelKind};
+use crate::kernel::{Kernel, KernelKind, Shape};
 use crate::neighborhood_search::CellGrid;
 use crate::particles::{apply_perm, Kind, Particles};
 use nalgebra::SVector;
@@ -208,13 +208,283 @@ fn neighbours_and_images<const D: usize>(
     radius: f64,
     mut f: impl FnMut(usize, SVector<f64, D>, f64, Option<&Plane<D>>),
 ) {
-    grid.for_each_neighbor(pos, x, radius, |j, rij, r2| f(j, rij, r2, None));
-    for s in symmetry {
-        if s.distance(x) < radius {
-            let xm = s.mirror_point(x);
-            grid.for_each_neighbor(pos, &xm, radius, |j, dm, r2| {
-                f(j, s.mirror_vector(&dm), r2, Some(s))
+    // one call site of `f`, so that it is inlined into the neighbour loop
+    let mut image: Option<&Plane<D>> = None;
+    let mut next = 0;
+    loop {
+        let xq = match image {
+            Some(s) => s.mirror_point(x),
+            None => *x,
+        };
+        grid.for_each_neighbor(pos, &xq, radius, |j, d, r2| {
+            let rij = match image {
+                Some(s) => s.mirror_vector(&d),
+                None => d,
+            };
+            f(j, rij, r2, image)
+        });
+        // the next plane closer than the radius
+        loop {
+            match symmetry.get(next) {
+                None => return,
+                Some(s) => {
+                    next += 1;
+                    if s.distance(x) < radius {
+                        image = Some(s);
+                        break;
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// What the force loop needs of one particle of a pair.
+#[derive(Clone, Copy)]
+struct PairP<const D: usize> {
+    v: SVector<f64, D>,
+    rho: f64,
+    inv_rho: f64,
+    pr2: f64,
+    mass: f64,
+    kind: Kind,
+}
+
+/// The pair terms of the momentum and continuity equations for the kernel kind `S`, with the
+/// per-particle arrays they read.
+struct PairTerms<'a, S: Shape, const D: usize> {
+    kernel: Kernel<D>,
+    /// 0.01 h^2 (m^2)
+    eta2: f64,
+    rate: bool,
+    delta_h_c0: f64,
+    alpha_c0_h: f64,
+    mu_sum: f64,
+    rep: Repulsion,
+    kind: &'a [Kind],
+    mass: &'a [f64],
+    vel: &'a [SVector<f64, D>],
+    rho: &'a [f64],
+    inv_rho: &'a [f64],
+    pr2: &'a [f64],
+    shape: std::marker::PhantomData<S>,
+}
+
+/// What a pair adds to each side: accelerations and density rates.
+struct PairOut<const D: usize> {
+    a_i: SVector<f64, D>,
+    d_i: f64,
+    a_j: SVector<f64, D>,
+    d_j: f64,
+}
+
+impl<S: Shape, const D: usize> PairTerms<'_, S, D> {
+    /// Particle k's state, with velocity `v` (the mirrored one for a symmetry image).
+    #[inline(always)]
+    fn particle(&self, k: usize, v: SVector<f64, D>) -> PairP<D> {
+        PairP {
+            v,
+            rho: self.rho[k],
+            inv_rho: self.inv_rho[k],
+            pr2: self.pr2[k],
+            mass: self.mass[k],
+            kind: self.kind[k],
+        }
+    }
+
+    /// The pair (i, j) at r_ij = x_i - x_j, for both sides at once (None when the pair does
+    /// nothing: wall-wall, coincident points, beyond a repulsive range). The equations are
+    /// evaluated with unit mass of the other particle and scaled by m_j for i and m_i for j;
+    /// grad_j W_ji = -grad_i W_ij, so the momentum terms are antisymmetric and the continuity
+    /// terms symmetric. Per pair one square root and one division: 1/(r q (rho_i + rho_j))
+    /// gives 1/r, 1/q and 1/(rho_i + rho_j), q = r^2 + 0.01 h^2.
+    #[inline(always)]
+    fn pair(
+        &self,
+        pi: &PairP<D>,
+        pj: &PairP<D>,
+        rij: &SVector<f64, D>,
+        r2: f64,
+    ) -> Option<PairOut<D>> {
+        let fluid_i = pi.kind == Kind::Fluid;
+        let fluid_j = pj.kind == Kind::Fluid;
+        if pi.kind == Kind::Repulsive || pj.kind == Kind::Repulsive {
+            // Monaghan's repulsive force acts on the fluid side only; it is odd in r_ij
+            if fluid_i == fluid_j {
+                return None;
+            }
+            let rep = &self.rep;
+            let f = equations::repulsive_force(rep.d, rep.r0, rep.p1, rep.p2, rij, r2);
+            let z = SVector::zeros();
+            return Some(if fluid_i {
+                PairOut {
+                    a_i: f,
+                    d_i: 0.0,
+                    a_j: z,
+                    d_j: 0.0,
+                }
+            } else {
+                PairOut {
+                    a_i: z,
+                    d_i: 0.0,
+                    a_j: -f,
+                    d_j: 0.0,
+                }
             });
+        }
+        if !(fluid_i || fluid_j) || r2 == 0.0 {
+            return None; // wall-wall pairs do nothing
+        }
+        let r = r2.sqrt();
+        let vij = pi.v - pj.v;
+        let v_dot_r = vij.dot(rij);
+        let q = r2 + self.eta2;
+        let rho_sum = pi.rho + pj.rho;
+        let inv = 1.0 / (r * q * rho_sum);
+        let inv_r = inv * q * rho_sum;
+        let inv_q = inv * r * rho_sum;
+        let inv_rho_mean = 2.0 * inv * r * q;
+        let f_w = self.kernel.dw_dr_over_r_as::<S>(r, inv_r);
+        let f_w_r2 = f_w * r2;
+        let (mut d_i, mut d_j) = (0.0, 0.0);
+        if self.rate {
+            let c = equations::continuity(1.0, f_w, v_dot_r);
+            d_i = pj.mass * c;
+            d_j = pi.mass * c;
+            if self.delta_h_c0 > 0.0 && fluid_i && fluid_j {
+                d_i += equations::density_diffusion(
+                    self.delta_h_c0,
+                    pi.rho,
+                    pj.rho,
+                    pj.mass * pj.inv_rho,
+                    f_w_r2,
+                    inv_q,
+                );
+                d_j += equations::density_diffusion(
+                    self.delta_h_c0,
+                    pj.rho,
+                    pi.rho,
+                    pi.mass * pi.inv_rho,
+                    f_w_r2,
+                    inv_q,
+                );
+            }
+        }
+        let mut f = equations::pressure_factor(1.0, pi.pr2, pj.pr2);
+        if self.alpha_c0_h > 0.0 {
+            f += equations::artificial_viscosity_factor(
+                1.0,
+                self.alpha_c0_h,
+                inv_rho_mean,
+                v_dot_r,
+                inv_q,
+            );
+        }
+        let mut g = rij * (f_w * f);
+        if self.mu_sum > 0.0 {
+            g += vij
+                * equations::morris_viscosity_factor(
+                    1.0,
+                    self.mu_sum,
+                    pi.inv_rho,
+                    pj.inv_rho,
+                    f_w_r2,
+                    inv_q,
+                );
+        }
+        let z = SVector::zeros();
+        Some(PairOut {
+            a_i: if fluid_i { g * pj.mass } else { z },
+            d_i,
+            a_j: if fluid_j { g * (-pi.mass) } else { z },
+            d_j,
+        })
+    }
+}
+
+/// What the slab tasks of the force loop share.
+struct SlabContext<'a, 'b, S: Shape, const D: usize> {
+    pairs: &'a PairTerms<'b, S, D>,
+    grid: &'a CellGrid<D>,
+    pos: &'a [SVector<f64, D>],
+    sym: &'a [Plane<D>],
+    cell_has_fluid: &'a [bool],
+    support: f64,
+}
+
+impl<S: Shape, const D: usize> SlabContext<'_, '_, S, D> {
+    /// Slab tasks t0..t1 of a phase (task t is slab phase + 2t); `acc` and `drho` hold the
+    /// particles from index `base` to the end of the last task's slab pair.
+    fn run_tasks(
+        &self,
+        phase: usize,
+        t0: usize,
+        t1: usize,
+        acc: &mut [SVector<f64, D>],
+        drho: &mut [f64],
+        base: usize,
+    ) {
+        if t1 - t0 == 1 {
+            self.slab(phase + 2 * t0, acc, drho, base);
+            return;
+        }
+        let mid = (t0 + t1) / 2;
+        let split = self.grid.slab_start(phase + 2 * mid, self.support) - base;
+        let (acc_l, acc_r) = acc.split_at_mut(split);
+        let (drho_l, drho_r) = drho.split_at_mut(split);
+        rayon::join(
+            || self.run_tasks(phase, t0, mid, acc_l, drho_l, base),
+            || self.run_tasks(phase, mid, t1, acc_r, drho_r, base + split),
+        );
+    }
+
+    /// The particles of slab `s`: their forward pairs (added to both sides; the partners lie in
+    /// slab s or s + 1, inside `acc`/`drho`, which start at particle `base`) and their symmetry
+    /// images (added to themselves).
+    fn slab(&self, s: usize, acc: &mut [SVector<f64, D>], drho: &mut [f64], base: usize) {
+        let pairs = self.pairs;
+        let grid = self.grid;
+        let support = self.support;
+        let lo = grid.slab_start(s, support);
+        let hi = grid.slab_start(s + 1, support);
+        for i in lo..hi {
+            let kind_i = pairs.kind[i];
+            let xi = self.pos[i];
+            if kind_i != Kind::Fluid
+                && !grid.any_cell_near(&xi, support, |c| self.cell_has_fluid[c])
+            {
+                // no fluid within the support (images of fluid are fluid near the plane, so
+                // they are near too): a wall or repulsive particle does nothing
+                continue;
+            }
+            let me = pairs.particle(i, pairs.vel[i]);
+            let mut a = SVector::<f64, D>::zeros();
+            let mut d = 0.0;
+            grid.for_each_forward_neighbor(self.pos, i, support, |j, rij, r2| {
+                let other = pairs.particle(j, pairs.vel[j]);
+                if let Some(o) = pairs.pair(&me, &other, &rij, r2) {
+                    a += o.a_i;
+                    d += o.d_i;
+                    acc[j - base] += o.a_j;
+                    drho[j - base] += o.d_j;
+                }
+            });
+            for plane in self.sym {
+                if plane.distance(&xi) >= support {
+                    continue;
+                }
+                let xm = plane.mirror_point(&xi);
+                grid.for_each_neighbor(self.pos, &xm, support, |j, dm, r2| {
+                    let rij = plane.mirror_vector(&dm);
+                    let other = pairs.particle(j, plane.mirror_vector(&pairs.vel[j]));
+                    if let Some(o) = pairs.pair(&me, &other, &rij, r2) {
+                        a += o.a_i;
+                        d += o.d_i;
+                    }
+                });
+            }
+            acc[i - base] += a;
+            drho[i - base] += d;
         }
     }
 }
@@ -289,6 +559,8 @@ pub struct Simulation<const D: usize> {
     vel_pred: Vec<SVector<f64, D>>,
     rho_pred: Vec<f64>,
     p_over_rho2: Vec<f64>,
+    /// 1/rho of the predicted density
+    inv_rho: Vec<f64>,
     /// per grid cell: does it hold a fluid particle (lets wall particles far from the liquid
     /// skip their neighbour loop)
     cell_has_fluid: Vec<bool>,
@@ -321,6 +593,7 @@ impl<const D: usize> Simulation<D> {
             vel_pred: vec![SVector::zeros(); n],
             rho_pred: vec![0.0; n],
             p_over_rho2: vec![0.0; n],
+            inv_rho: vec![0.0; n],
             cell_has_fluid: Vec::new(),
             scratch_v: Vec::with_capacity(n),
             scratch_f: Vec::with_capacity(n),
@@ -445,6 +718,21 @@ impl<const D: usize> Simulation<D> {
 
     /// Sort the particles by cell and rebuild the grid (public for the benchmarks).
     pub fn sort(&mut self) -> Result<(), Instability> {
+        // slabs (the parallel work units of the force loop) across the liquid's longest extent
+        let mut lo = [f64::INFINITY; D];
+        let mut hi = [f64::NEG_INFINITY; D];
+        for (x, k) in self.particles.pos.iter().zip(&self.particles.kind) {
+            if *k == Kind::Fluid {
+                for a in 0..D {
+                    lo[a] = lo[a].min(x[a]);
+                    hi[a] = hi[a].max(x[a]);
+                }
+            }
+        }
+        if lo[0].is_finite() && hi[0].is_finite() {
+            self.grid
+                .set_slab_hint(std::array::from_fn(|a| hi[a] - lo[a]));
+        }
         if let Err(e) = self.grid.build(&self.particles.pos) {
             return Err(Instability {
                 time: self.time,
@@ -488,9 +776,10 @@ impl<const D: usize> Simulation<D> {
             .par_iter_mut()
             .zip(self.rho_pred.par_iter_mut())
             .zip(self.p_over_rho2.par_iter_mut())
+            .zip(self.inv_rho.par_iter_mut())
             .enumerate()
             .with_min_len(512)
-            .for_each(|(i, ((vp, rp), pr))| {
+            .for_each(|(i, (((vp, rp), pr), ir))| {
                 let kind = p.kind[i];
                 *vp = if kind == Kind::Fluid {
                     p.vel[i] + acc[i] * (0.5 * dt)
@@ -506,7 +795,8 @@ impl<const D: usize> Simulation<D> {
                     r = r.max(eos.rho0);
                 }
                 *rp = r;
-                *pr = eos.pressure(r) / (r * r);
+                *ir = 1.0 / r;
+                *pr = eos.pressure(r) * (*ir * *ir);
             });
     }
 
@@ -526,11 +816,13 @@ impl<const D: usize> Simulation<D> {
         self.rho_pred
             .par_iter_mut()
             .zip(self.p_over_rho2.par_iter_mut())
+            .zip(self.inv_rho.par_iter_mut())
             .enumerate()
             .with_min_len(256)
-            .for_each(|(i, (rp, pr))| {
+            .for_each(|(i, ((rp, pr), ir))| {
                 if p.kind[i] == Kind::Repulsive {
                     *rp = eos.rho0;
+                    *ir = 1.0 / eos.rho0;
                     *pr = 0.0;
                     return;
                 }
@@ -556,139 +848,127 @@ impl<const D: usize> Simulation<D> {
                 // pressure and cannot pull, so the density is not taken below rho0
                 let r = r.max(eos.rho0);
                 *rp = r;
-                *pr = eos.pressure(r) / (r * r);
+                *ir = 1.0 / r;
+                *pr = eos.pressure(r) * (*ir * *ir);
             });
     }
 
     /// Accelerations and density rates from the predicted state.
     /// The interaction loop on the current state (public for the benchmarks).
     pub fn compute_forces(&mut self) {
+        use crate::kernel::shape;
+        // one compiled loop per kernel, so the kernel profile is inlined without a branch
+        match self.kernel.kind() {
+            KernelKind::CubicSpline => self.forces_as::<shape::Cubic>(),
+            KernelKind::WendlandC2 => self.forces_as::<shape::Wendland>(),
+            KernelKind::Poly6 => self.forces_as::<shape::Poly6>(),
+            KernelKind::Spiky => self.forces_as::<shape::Spiky>(),
+            KernelKind::Lucy => self.forces_as::<shape::Lucy>(),
+            KernelKind::Gaussian => self.forces_as::<shape::Gaussian>(),
+        }
+    }
+
+    /// The pair equations with their constants and the arrays of the predicted state.
+    fn pair_terms<S: Shape>(&self) -> PairTerms<'_, S, D> {
+        let prm = &self.params;
+        let h = self.kernel.h();
+        let rate = prm.density == DensityMethod::Rate;
+        let p = &self.particles;
+        PairTerms {
+            kernel: self.kernel,
+            eta2: 0.01 * h * h,
+            rate,
+            delta_h_c0: if rate {
+                prm.delta * h * prm.eos.c0
+            } else {
+                0.0
+            },
+            alpha_c0_h: prm.alpha * prm.eos.c0 * h,
+            mu_sum: 2.0 * prm.mu,
+            rep: prm.repulsion,
+            kind: &p.kind,
+            mass: &p.mass,
+            vel: &self.vel_pred,
+            rho: &self.rho_pred,
+            inv_rho: &self.inv_rho,
+            pr2: &self.p_over_rho2,
+            shape: std::marker::PhantomData,
+        }
+    }
+
+    /// The interaction loop for the kernel kind `S`. Each pair is evaluated once, by its lower
+    /// (sorted) index, and added to both particles. Particles are sorted by cell with the slab
+    /// axis slowest, and a slab (cell layers one support thick) only has neighbours in itself
+    /// and the slabs next to it; so the even slabs, each writing to itself and the next slab, run
+    /// in parallel, then the odd ones. No two threads write the same particle, and each
+    /// particle's sum is taken in the same order whatever the number of threads. Symmetry images
+    /// are gathered by each particle for itself.
+    fn forces_as<S: Shape>(&mut self) {
         let prm = &self.params;
         let kernel = self.kernel;
         let support = kernel.support();
-        let h = kernel.h();
-        let eta2 = 0.01 * h * h;
-        let rate = prm.density == DensityMethod::Rate;
-        let delta_h_c0 = if rate {
-            prm.delta * h * prm.eos.c0
-        } else {
-            0.0
-        };
-        let alpha_c0_h = prm.alpha * prm.eos.c0 * h;
-        let mu_sum = 2.0 * prm.mu;
-        let rep = prm.repulsion;
         let body = prm.body.vector::<D>(self.time);
         let relax = if self.time < prm.damping_until {
             prm.damping_rate
         } else {
             0.0
         };
+        // moved out for the loop (no copy) so that the pair terms can borrow the rest of self
+        let mut acc_v = std::mem::take(&mut self.acc);
+        let mut drho_v = std::mem::take(&mut self.drho);
         let p = &self.particles;
-        let grid = &self.grid;
-        let vel = &self.vel_pred;
-        let rho = &self.rho_pred;
-        let pr2 = &self.p_over_rho2;
-        let cell_has_fluid = &self.cell_has_fluid;
-        let sym = &prm.symmetry;
-        self.acc
-            .par_iter_mut()
-            .zip(self.drho.par_iter_mut())
-            .enumerate()
-            .with_min_len(128)
-            .for_each(|(i, (acc_i, drho_i))| {
-                let kind_i = p.kind[i];
-                if kind_i == Kind::Repulsive {
-                    *acc_i = SVector::zeros();
-                    *drho_i = 0.0;
-                    return;
-                }
-                let xi = p.pos[i];
-                if kind_i == Kind::Fixed
-                    && !grid.any_cell_near(&xi, support, |c| cell_has_fluid[c])
-                    && sym.iter().all(|s| s.distance(&xi) >= support)
-                {
-                    // no fluid (nor fluid image) within the support: a wall particle's rate is zero
-                    *acc_i = SVector::zeros();
-                    *drho_i = 0.0;
-                    return;
-                }
-                let vi = vel[i];
-                let rho_i = rho[i];
-                let pr2_i = pr2[i];
-                let fluid_i = kind_i == Kind::Fluid;
-                let mut a = SVector::<f64, D>::zeros();
-                let mut d = 0.0;
-                let mut interact =
-                    |j: usize, rij: SVector<f64, D>, r2: f64, vj: SVector<f64, D>| {
-                        let kind_j = p.kind[j];
-                        if kind_j == Kind::Repulsive {
-                            if fluid_i {
-                                a += equations::repulsive_force(
-                                    rep.d, rep.r0, rep.p1, rep.p2, &rij, r2,
-                                );
-                            }
-                            return;
-                        }
-                        if !fluid_i && kind_j != Kind::Fluid {
-                            return; // wall-wall pairs do nothing
-                        }
-                        if r2 == 0.0 {
-                            return;
-                        }
-                        let r = r2.sqrt();
-                        let gw = rij * (kernel.dw_dr(r) / r);
-                        let m_j = p.mass[j];
-                        let vij = vi - vj;
-                        if rate {
-                            d += equations::continuity(m_j, &vij, &gw);
-                        }
-                        if !fluid_i {
-                            return;
-                        }
-                        let rho_j = rho[j];
-                        if delta_h_c0 > 0.0 && kind_j == Kind::Fluid {
-                            d += equations::density_diffusion(
-                                delta_h_c0, rho_i, rho_j, m_j, &rij, r2, eta2, &gw,
-                            );
-                        }
-                        let mut f = equations::pressure_factor(m_j, pr2_i, pr2[j]);
-                        if alpha_c0_h > 0.0 {
-                            f += equations::artificial_viscosity_factor(
-                                m_j,
-                                alpha_c0_h,
-                                0.5 * (rho_i + rho_j),
-                                &vij,
-                                &rij,
-                                r2,
-                                eta2,
-                            );
-                        }
-                        a += gw * f;
-                        if mu_sum > 0.0 {
-                            a += vij
-                                * equations::morris_viscosity_factor(
-                                    m_j, mu_sum, rho_i, rho_j, &rij, r2, eta2, &gw,
-                                );
-                        }
-                    };
-                neighbours_and_images(grid, &p.pos, sym, &xi, support, |j, rij, r2, image| {
-                    let vj = match image {
-                        Some(s) => s.mirror_vector(&vel[j]),
-                        None => vel[j],
-                    };
-                    interact(j, rij, r2, vj)
-                });
-                if fluid_i {
-                    a += body;
-                    if relax > 0.0 {
-                        a -= vi * relax;
-                    }
-                    *acc_i = a;
-                } else {
-                    *acc_i = SVector::zeros();
-                }
-                *drho_i = d;
+        let pairs = self.pair_terms::<S>();
+        let ctx = SlabContext {
+            pairs: &pairs,
+            grid: &self.grid,
+            pos: &p.pos,
+            sym: &prm.symmetry,
+            cell_has_fluid: &self.cell_has_fluid,
+            support,
+        };
+        let acc = &mut acc_v;
+        let drho = &mut drho_v;
+        acc.par_iter_mut()
+            .zip(drho.par_iter_mut())
+            .with_min_len(4096)
+            .for_each(|(a, d)| {
+                *a = SVector::zeros();
+                *d = 0.0;
             });
+        let n_slabs = ctx.grid.slab_count(support);
+        for phase in 0..2 {
+            // task t handles slab phase + 2t and writes to it and the next one
+            let tasks = n_slabs.saturating_sub(phase).div_ceil(2);
+            if tasks == 0 {
+                continue;
+            }
+            let first = ctx.grid.slab_start(phase, support);
+            ctx.run_tasks(
+                phase,
+                0,
+                tasks,
+                &mut acc[first..],
+                &mut drho[first..],
+                first,
+            );
+        }
+        let kind = &p.kind;
+        let vel = &self.vel_pred;
+        acc.par_iter_mut()
+            .enumerate()
+            .with_min_len(4096)
+            .for_each(|(i, a)| {
+                if kind[i] == Kind::Fluid {
+                    *a += body;
+                    if relax > 0.0 {
+                        *a -= vel[i] * relax;
+                    }
+                } else {
+                    *a = SVector::zeros();
+                }
+            });
+        self.acc = acc_v;
+        self.drho = drho_v;
     }
 
     /// Second half kick and diagnostics.
@@ -852,6 +1132,7 @@ impl<const D: usize> Simulation<D> {
                 + self.drho.capacity()
                 + self.rho_pred.capacity()
                 + self.p_over_rho2.capacity()
+                + self.inv_rho.capacity()
                 + self.scratch_f.capacity())
                 * 8
             + (p.kind.capacity()
@@ -962,5 +1243,171 @@ impl<const D: usize> Simulation<D> {
             }
         });
         (den > 0.0).then(|| num / den)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::kernel::shape;
+    use crate::particles::group;
+
+    /// A jittered 3D block of fluid above a fixed floor, with a few repulsive particles and a
+    /// symmetry plane at x = 0, in random motion.
+    fn cloud() -> Simulation<3> {
+        let dx = 0.01;
+        let mut state = 987654321u64;
+        let mut rnd = move || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((state >> 11) as f64 / (1u64 << 53) as f64) - 0.5
+        };
+        let mut p = Particles::<3>::default();
+        for i in 0..9 {
+            for j in 0..6 {
+                for k in -2..7 {
+                    let mut x = SVector::<f64, 3>::new(
+                        (i as f64 + 0.5) * dx,
+                        (j as f64 + 0.5) * dx,
+                        (k as f64 + 0.5) * dx,
+                    );
+                    let (kind, grp) = if k < 0 {
+                        (Kind::Fixed, group::WALL)
+                    } else if k == 6 && i % 3 == 0 {
+                        (Kind::Repulsive, group::OBSTACLE)
+                    } else {
+                        (Kind::Fluid, group::FLUID)
+                    };
+                    let mut v = SVector::zeros();
+                    if kind == Kind::Fluid {
+                        x += SVector::<f64, 3>::new(rnd(), rnd(), rnd()) * (0.3 * dx);
+                        x[0] = x[0].abs().max(0.05 * dx);
+                        v = SVector::<f64, 3>::new(rnd(), rnd(), rnd()) * 0.5;
+                    }
+                    let rho = 1000.0 * (1.0 + 0.01 * rnd());
+                    p.push(x, v, rho, 1000.0 * dx.powi(3), kind, grp);
+                }
+            }
+        }
+        let prm = SimParams::<3> {
+            kernel: KernelKind::CubicSpline,
+            h: 1.3 * dx,
+            dx,
+            eos: Tait {
+                rho0: 1000.0,
+                c0: 20.0,
+                gamma: 7.0,
+            },
+            density: DensityMethod::Rate,
+            shepard: false,
+            delta: 0.1,
+            alpha: 0.05,
+            mu: 1.0e-3,
+            cfl: 0.2,
+            body: BodyForce {
+                gravity: 9.81,
+                accel: 2.0,
+                duration: 1.0,
+                ramp: 0.0,
+            },
+            damping_rate: 0.0,
+            damping_until: 0.0,
+            walls: vec![],
+            symmetry: vec![Plane {
+                point: SVector::zeros(),
+                normal: SVector::<f64, 3>::new(1.0, 0.0, 0.0),
+            }],
+            repulsion: Repulsion {
+                r0: dx,
+                d: 1.0,
+                p1: 12,
+                p2: 4,
+            },
+            domain: None,
+            density_band: [0.5, 1.5],
+            dt_floor: 1e-12,
+        };
+        Simulation::new(prm, p).unwrap()
+    }
+
+    /// The pairwise loop (each pair once, added to both sides, slabs in two phases) equals a
+    /// brute-force O(N^2) gather of the same pair equations, images included.
+    #[test]
+    fn pair_loop_matches_brute_force_gather() {
+        let sim = cloud();
+        let pairs = sim.pair_terms::<shape::Cubic>();
+        let p = &sim.particles;
+        let support = sim.kernel.support();
+        let body = sim.params.body.vector::<3>(sim.time);
+        let mut scale_a: f64 = 0.0;
+        let mut scale_d: f64 = 0.0;
+        let mut reference = Vec::new();
+        for i in 0..p.len() {
+            let me = pairs.particle(i, pairs.vel[i]);
+            let (mut a, mut d) = (SVector::<f64, 3>::zeros(), 0.0);
+            for j in 0..p.len() {
+                let mut add = |rij: SVector<f64, 3>, v: SVector<f64, 3>| {
+                    let r2 = rij.norm_squared();
+                    if r2 < support * support {
+                        if let Some(o) = pairs.pair(&me, &pairs.particle(j, v), &rij, r2) {
+                            a += o.a_i;
+                            d += o.d_i;
+                        }
+                    }
+                };
+                if j != i {
+                    add(p.pos[i] - p.pos[j], pairs.vel[j]);
+                }
+                for s in &sim.params.symmetry {
+                    add(
+                        p.pos[i] - s.mirror_point(&p.pos[j]),
+                        s.mirror_vector(&pairs.vel[j]),
+                    );
+                }
+            }
+            if p.kind[i] == Kind::Fluid {
+                a += body;
+            } else {
+                a = SVector::zeros();
+            }
+            scale_a = scale_a.max(a.norm());
+            scale_d = scale_d.max(d.abs());
+            reference.push((a, d));
+        }
+        assert!(scale_a > 1.0 && scale_d > 1.0, "the cloud must move");
+        for (i, (a, d)) in reference.iter().enumerate() {
+            assert!(
+                (sim.acc[i] - a).norm() <= 1e-10 * scale_a,
+                "particle {i} ({:?}): acceleration {:?} vs brute force {:?}",
+                p.kind[i],
+                sim.acc[i],
+                a
+            );
+            assert!(
+                (sim.drho[i] - d).abs() <= 1e-10 * scale_d,
+                "particle {i}: density rate {} vs brute force {d}",
+                sim.drho[i]
+            );
+        }
+    }
+
+    /// The force loop gives bit-identical results on 1 and 3 threads.
+    #[test]
+    fn forces_do_not_depend_on_the_thread_count() {
+        let run = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| {
+                let mut sim = cloud();
+                for _ in 0..5 {
+                    sim.step().unwrap();
+                }
+                (sim.acc.clone(), sim.drho.clone(), sim.particles.pos.clone())
+            })
+        };
+        assert_eq!(run(1), run(3));
     }
 }
