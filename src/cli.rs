@@ -53,23 +53,106 @@ pub enum Command {
     /// Benchmark the solver on fixed cases: particles, neighbours, particle-steps and
     /// interactions per second, time per step by phase, memory per particle.
     Bench(BenchArgs),
-    /// Validate against experiments (so far: the 2D dam break of Martin & Moyce 1952) for the
-    /// density/kernel pairs the seed compared, with accuracy and wall time side by side.
+    /// Error against run time: run a design on a ladder of resolutions (and density methods,
+    /// kernels), and check whether coarse resolutions rank a set of designs like fine ones;
+    /// writes convergence.csv, error_vs_time.svg and report.md.
+    Convergence(ConvergenceArgs),
+    /// Stability matrix: stiff and extreme cases (2 g, 5 % and 90 % fill, stiff and soft
+    /// equations of state, thin and perforated baffles, 20 s, no dissipation, the seed's unstable
+    /// kernels, CFL 0.4), each run to its end or to a diagnosed failure; writes report.md,
+    /// stability.csv and stability.json.
+    Stability(StabilityArgs),
+    /// Validate against experiments and exact solutions (the 2D dam break of Martin & Moyce 1952;
+    /// the Rajagounder sloshing tank against its steady tilt, linear theory and the seed's
+    /// numbers) for the density/kernel pairs the seed compared, accuracy and wall time side by
+    /// side.
     Validate(ValidateArgs),
 }
 
 /// Arguments of `validate`.
 #[derive(clap::Args, Debug)]
 pub struct ValidateArgs {
-    /// The dam-break scene.
-    #[arg(long, default_value = "designs/validation/dambreak-2d.toml")]
-    pub scene: PathBuf,
+    /// Cases: dambreak-2d, sloshing [default: both].
+    pub cases: Vec<String>,
+    /// Coarse versions (dam break at a/20, sloshing at dx = 4 mm) in a few minutes: what CI runs.
+    #[arg(long)]
+    pub quick: bool,
+    /// The dam-break scene [default: designs/validation/dambreak-2d.toml, with --quick
+    /// designs/validation/dambreak-2d-coarse.toml].
+    #[arg(long)]
+    pub scene: Option<PathBuf>,
     /// Folder of the reference CSVs.
     #[arg(long, default_value = "designs/validation/data")]
     pub data: PathBuf,
-    /// Output folder.
-    #[arg(long, default_value = "results/validation/dambreak-2d")]
-    pub out: PathBuf,
+    /// Output folder, one subfolder per case [default: results/validation, with --quick
+    /// results/validation/quick].
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Worker threads [default: all cores].
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// No progress output.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// Arguments of `convergence`.
+#[derive(clap::Args, Debug)]
+pub struct ConvergenceArgs {
+    /// The design file (TOML).
+    pub design: PathBuf,
+    /// Resolution ladder, comma-separated (m) [default 2D: 0.006,0.0042,0.003,0.0021,0.0015;
+    /// 3D: 0.01,0.007,0.005,0.0035].
+    #[arg(long, value_delimiter = ',')]
+    pub dx: Option<Vec<f64>>,
+    /// Override the dimension resolution.dim (2 or 3).
+    #[arg(long)]
+    pub dim: Option<usize>,
+    /// Density approaches, comma-separated: rate, summation [default: the design's].
+    #[arg(long, value_delimiter = ',')]
+    pub density: Option<Vec<String>>,
+    /// Kernels, comma-separated: cubic-spline, wendland-c2, poly6, spiky, lucy, gaussian
+    /// [default: the design's].
+    #[arg(long, value_delimiter = ',')]
+    pub kernel: Option<Vec<String>>,
+    /// Relative error tolerance that picks the recommended (cheapest) resolution.
+    #[arg(long, default_value_t = 0.05)]
+    pub tol: f64,
+    /// Designs to rank across resolutions, comma-separated (at least three).
+    #[arg(long, value_delimiter = ',')]
+    pub rank: Vec<PathBuf>,
+    /// Resolution ladder of the ranking, comma-separated (m) [default: the --dx ladder without
+    /// its finest step].
+    #[arg(long, value_delimiter = ',')]
+    pub rank_dx: Option<Vec<f64>>,
+    /// Override the simulated end time excitation.end_time (s).
+    #[arg(long)]
+    pub end_time: Option<f64>,
+    /// Output folder [default: results/convergence/<design name>-<dim>d].
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Reuse the runs already in the output folder's convergence.csv.
+    #[arg(long)]
+    pub resume: bool,
+    /// Worker threads [default: all cores].
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// No progress output.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// Arguments of `stability`.
+#[derive(clap::Args, Debug)]
+pub struct StabilityArgs {
+    /// Cases to run [default: all, or the quick subset with --quick].
+    pub cases: Vec<String>,
+    /// The quick subset at dx = 6 mm (what CI runs) instead of the full matrix at dx = 3 mm.
+    #[arg(long)]
+    pub quick: bool,
+    /// Output folder [default: results/stability, with --quick results/stability/quick].
+    #[arg(long)]
+    pub out: Option<PathBuf>,
     /// Worker threads [default: all cores].
     #[arg(long)]
     pub threads: Option<usize>,
@@ -219,6 +302,155 @@ pub fn run(cli: Cli) -> i32 {
         Command::Run(args) => with_threads(args.threads, || run_cmd(&args)),
         Command::Bench(args) => with_threads(args.threads, || bench_cmd(&args)),
         Command::Validate(args) => with_threads(args.threads, || validate_cmd(&args)),
+        Command::Convergence(args) => with_threads(args.threads, || convergence_cmd(&args)),
+        Command::Stability(args) => with_threads(args.threads, || stability_cmd(&args)),
+    }
+}
+
+fn stability_cmd(args: &StabilityArgs) -> i32 {
+    let out = args.out.clone().unwrap_or_else(|| {
+        if args.quick {
+            PathBuf::from("results/stability/quick")
+        } else {
+            PathBuf::from("results/stability")
+        }
+    });
+    match crate::stability::run_matrix(&args.cases, args.quick, &out, !args.quiet) {
+        Ok(rs) => {
+            let failed: Vec<&str> = rs
+                .iter()
+                .filter(|r| !r.pass)
+                .map(|r| r.case.as_str())
+                .collect();
+            if !args.quiet {
+                for r in &rs {
+                    println!(
+                        "{:18} {:9} leaked {:3}  drift {:.3} %  rho dev {:.2} %  {:.1} s{}",
+                        r.case,
+                        r.outcome,
+                        r.leaked_particles,
+                        100.0 * r.max_volume_drift,
+                        100.0 * r.max_density_deviation,
+                        r.wall_seconds,
+                        if r.pass {
+                            ""
+                        } else {
+                            "  FAILS ITS EXPECTATION"
+                        }
+                    );
+                }
+                println!("report: {}", out.join("report.md").display());
+            }
+            if failed.is_empty() {
+                EXIT_OK
+            } else {
+                eprintln!(
+                    "error: cases that did not meet their expectation: {}",
+                    failed.join(", ")
+                );
+                EXIT_UNSTABLE
+            }
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            EXIT_INPUT
+        }
+    }
+}
+
+fn parse_names<T: serde::de::DeserializeOwned>(
+    option: &str,
+    names: &[String],
+    allowed: &str,
+) -> Result<Vec<T>, String> {
+    names
+        .iter()
+        .map(|n| {
+            serde_json::from_value(serde_json::Value::String(n.trim().to_string()))
+                .map_err(|_| format!("{option}: unknown value {n:?}: use {allowed}"))
+        })
+        .collect()
+}
+
+fn convergence_cmd(args: &ConvergenceArgs) -> i32 {
+    let design = match load_design(&args.design, None, args.dim, args.end_time) {
+        Ok(d) => d,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return EXIT_INPUT;
+        }
+    };
+    let dim = design.resolution.dim;
+    let dx = args
+        .dx
+        .clone()
+        .unwrap_or_else(|| crate::convergence::default_ladder(dim));
+    let densities = match &args.density {
+        None => vec![design.solver.density],
+        Some(v) => match parse_names("--density", v, "rate, summation") {
+            Ok(v) => v,
+            Err(e) => {
+                eprintln!("error: {e}");
+                return EXIT_INPUT;
+            }
+        },
+    };
+    let kernels = match &args.kernel {
+        None => vec![design.solver.kernel],
+        Some(v) => match parse_names(
+            "--kernel",
+            v,
+            "cubic-spline, wendland-c2, poly6, spiky, lucy, gaussian",
+        ) {
+            Ok(v) => v,
+            Err(e) => {
+                eprintln!("error: {e}");
+                return EXIT_INPUT;
+            }
+        },
+    };
+    let rank_dx = args.rank_dx.clone().unwrap_or_else(|| {
+        let mut v = dx.clone();
+        v.sort_by(|a, b| b.total_cmp(a));
+        v.pop();
+        v
+    });
+    let opts = crate::convergence::ConvergenceOptions {
+        design: args.design.clone(),
+        dx,
+        dim: args.dim,
+        densities,
+        kernels,
+        tol: args.tol,
+        rank: args.rank.clone(),
+        rank_dx,
+        end_time: args.end_time,
+        out: args.out.clone().unwrap_or_else(|| {
+            PathBuf::from("results/convergence").join(format!("{}-{dim}d", design.name))
+        }),
+        resume: args.resume,
+        progress: !args.quiet,
+    };
+    match crate::convergence::run(&opts) {
+        Ok(rows) => {
+            if !args.quiet {
+                let failed = rows.iter().filter(|r| r.status != "ok").count();
+                println!(
+                    "{} runs ({failed} unstable or refused); report: {}",
+                    rows.len(),
+                    opts.out.join("report.md").display()
+                );
+            }
+            EXIT_OK
+        }
+        Err(crate::convergence::ConvergenceError::Input(e)) => {
+            eprintln!("error: {e}");
+            EXIT_INPUT
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            EXIT_IO
+        }
     }
 }
 
@@ -498,18 +730,69 @@ fn bench_cmd(args: &BenchArgs) -> i32 {
 }
 
 fn validate_cmd(args: &ValidateArgs) -> i32 {
-    match crate::validate::dambreak_report(&args.scene, &args.data, &args.out, args.quiet) {
-        Ok(_) => {
-            if !args.quiet {
-                println!("report: {}", args.out.join("report.md").display());
-            }
-            EXIT_OK
-        }
-        Err(e) => {
-            eprintln!("error: {e}");
-            EXIT_INPUT
+    let all = ["dambreak-2d", "sloshing"];
+    for c in &args.cases {
+        if !all.contains(&c.as_str()) {
+            eprintln!("error: unknown validation case {c}: use {}", all.join(", "));
+            return EXIT_INPUT;
         }
     }
+    let want = |c: &str| args.cases.is_empty() || args.cases.iter().any(|x| x == c);
+    let out = args.out.clone().unwrap_or_else(|| {
+        PathBuf::from(if args.quick {
+            "results/validation/quick"
+        } else {
+            "results/validation"
+        })
+    });
+    let scene = args.scene.clone().unwrap_or_else(|| {
+        PathBuf::from(if args.quick {
+            "designs/validation/dambreak-2d-coarse.toml"
+        } else {
+            "designs/validation/dambreak-2d.toml"
+        })
+    });
+    let mut dam = None;
+    let mut slosh = None;
+    if want("dambreak-2d") {
+        match crate::validate::dambreak_report(
+            &scene,
+            &args.data,
+            &out.join("dambreak-2d"),
+            args.quiet,
+        ) {
+            Ok(r) => dam = Some(r),
+            Err(e) => {
+                eprintln!("error: {e}");
+                return EXIT_INPUT;
+            }
+        }
+    }
+    if want("sloshing") {
+        let dx = if args.quick { 0.004 } else { 0.002 };
+        match crate::validate::sloshing_report(&args.data, &out.join("sloshing"), dx, args.quiet) {
+            Ok(r) => slosh = Some(r),
+            Err(e) => {
+                eprintln!("error: {e}");
+                return EXIT_INPUT;
+            }
+        }
+    }
+    if let (Some(d), Some(s)) = (&dam, &slosh) {
+        let cmd = if args.quick {
+            "sloshing-opt validate --quick"
+        } else {
+            "sloshing-opt validate"
+        };
+        if let Err(e) = crate::validate::summary_report(&out, d, s, cmd) {
+            eprintln!("error: {e}");
+            return EXIT_IO;
+        }
+    }
+    if !args.quiet {
+        println!("reports under {}", out.display());
+    }
+    EXIT_OK
 }
 
 /// Print an evaluation error (naming the design file where the error does not) and return its

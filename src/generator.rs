@@ -74,11 +74,21 @@ fn centred_range(centre: f64, n: i64, dx: f64) -> (i64, i64) {
     (start, start + n)
 }
 
-/// The expected maximum speed used for the default speed of sound: the dry-bed dam-break front
-/// speed 2 sqrt(g_eff h0) (Ritter), the fastest a layer of depth h0 released under the effective
-/// gravity g_eff = |(a, g)| can move (m/s).
-pub fn expected_max_speed(gravity: f64, accel: f64, depth: f64) -> f64 {
-    2.0 * ((gravity * gravity + accel * accel).sqrt() * depth).sqrt()
+/// The expected maximum speed used for the default speed of sound (m/s), the largest of
+/// - the dry-bed dam-break front speed 2 sqrt(g_eff h0) (Ritter), the fastest a layer of depth
+///   h0 released under the effective gravity g_eff = |(a, g)| can move;
+/// - sqrt(2 a L), the speed of liquid accelerated by the felt acceleration a across the tank
+///   length L (under violent excitation the surge runs the length of the tank);
+/// - when the steady tilt would lift the liquid to the lid (a L / (2 g) > H - h0), twice that:
+///   the liquid slams the wall and the lid, and the jets of an impact leave at about twice the
+///   impact speed (Wagner 1932). The stability matrix measured 4.5 m/s at a = 1 g and 9.3 m/s at
+///   2 g in the 0.37 m tank (`sloshing-opt stability accel-1g accel-2g`), 1.7 and 2.4 times
+///   sqrt(2 a L).
+pub fn expected_max_speed(gravity: f64, accel: f64, depth: f64, length: f64, height: f64) -> f64 {
+    let ritter = 2.0 * ((gravity * gravity + accel * accel).sqrt() * depth).sqrt();
+    let surge = (2.0 * accel.abs() * length).sqrt();
+    let reaches_lid = accel.abs() * length / (2.0 * gravity.max(1e-12)) > height - depth;
+    ritter.max(if reaches_lid { 2.0 * surge } else { surge })
 }
 
 /// Generate the particles and parameters of a design in `D` dimensions at its resolution.
@@ -286,8 +296,9 @@ pub fn generate<const D: usize>(design: &Design) -> Result<Setup<D>, DesignError
     // --- parameters ---
     let accel = design.excitation.acceleration;
     let g = design.excitation.gravity;
-    let c0 =
-        s.c0.unwrap_or_else(|| s.c0_factor * expected_max_speed(g, accel, fill_height));
+    let c0 = s.c0.unwrap_or_else(|| {
+        s.c0_factor * expected_max_speed(g, accel, fill_height, realised.length, realised.height)
+    });
     let eos = Tait {
         rho0: s.rho0,
         c0,

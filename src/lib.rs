@@ -9,6 +9,7 @@
 
 pub mod bench;
 pub mod cli;
+pub mod convergence;
 pub mod design;
 pub mod equations;
 pub mod eval;
@@ -23,5 +24,6 @@ pub mod plot;
 pub mod scene;
 pub mod search;
 pub mod solver;
+pub mod stability;
 pub mod validate;
 pub mod vtk_output;

@@ -51,8 +51,65 @@ fn escape(s: &str) -> String {
 
 /// Render a chart as SVG text.
 pub fn chart(title: &str, x_label: &str, y_label: &str, series: &[Series]) -> String {
-    let (w, h) = (720.0, 440.0);
-    let (ml, mr, mt, mb) = (80.0, 200.0, 40.0, 60.0);
+    chart_axes(title, x_label, y_label, series, [false, false])
+}
+
+/// Render a chart with logarithmic x and y axes (points with a coordinate <= 0 are left out).
+pub fn chart_loglog(title: &str, x_label: &str, y_label: &str, series: &[Series]) -> String {
+    chart_axes(title, x_label, y_label, series, [true, true])
+}
+
+/// Ticks of a log10 axis spanning lo..hi (in log10 units): the decades, with 2 and 5 between
+/// them when the span is short.
+fn log_ticks(lo: f64, hi: f64) -> Vec<f64> {
+    let mut out = Vec::new();
+    let short = hi - lo < 2.5;
+    let mut k = lo.floor() as i32;
+    while (k as f64) <= hi + 1e-9 {
+        for m in [1.0f64, 2.0, 5.0] {
+            if m > 1.0 && !short {
+                continue;
+            }
+            let t = k as f64 + m.log10();
+            if t >= lo - 1e-9 && t <= hi + 1e-9 {
+                out.push(t);
+            }
+        }
+        k += 1;
+    }
+    out
+}
+
+fn chart_axes(
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    series: &[Series],
+    log: [bool; 2],
+) -> String {
+    let tf = |v: f64, lg: bool| if lg { v.log10() } else { v };
+    let series: Vec<Series> = series
+        .iter()
+        .map(|s| Series {
+            points: s
+                .points
+                .iter()
+                .filter(|p| (!log[0] || p.0 > 0.0) && (!log[1] || p.1 > 0.0))
+                .map(|p| (tf(p.0, log[0]), tf(p.1, log[1])))
+                .collect(),
+            ..s.clone()
+        })
+        .collect();
+    let series = &series[..];
+    // the legend column grows with the longest label (about 6.5 px per character at 12 px)
+    let longest = series
+        .iter()
+        .map(|s| s.label.chars().count())
+        .max()
+        .unwrap_or(0);
+    let mr = (6.5 * longest as f64 + 50.0).max(200.0);
+    let (w, h) = (520.0 + mr, 440.0);
+    let (ml, mt, mb) = (80.0, 40.0, 60.0);
     let pts = series
         .iter()
         .flat_map(|s| s.points.iter())
@@ -100,7 +157,15 @@ pub fn chart(title: &str, x_label: &str, y_label: &str, series: &[Series]) -> St
         s,
         r#"<rect x="{ml}" y="{mt}" width="{pw}" height="{ph}" fill="none" stroke="black"/>"#
     );
-    for t in nice_ticks(x0, x1, 8) {
+    let ticks = |lo: f64, hi: f64, n: usize, lg: bool| {
+        if lg {
+            log_ticks(lo, hi)
+        } else {
+            nice_ticks(lo, hi, n)
+        }
+    };
+    let label = |t: f64, lg: bool| fmt_tick(if lg { 10f64.powf(t) } else { t });
+    for t in ticks(x0, x1, 8, log[0]) {
         let x = sx(t);
         let _ = writeln!(
             s,
@@ -112,10 +177,10 @@ pub fn chart(title: &str, x_label: &str, y_label: &str, series: &[Series]) -> St
             s,
             r#"<text x="{x:.1}" y="{}" text-anchor="middle">{}</text>"#,
             mt + ph + 16.0,
-            fmt_tick(t)
+            label(t, log[0])
         );
     }
-    for t in nice_ticks(y0, y1, 6) {
+    for t in ticks(y0, y1, 6, log[1]) {
         let y = sy(t);
         let _ = writeln!(
             s,
@@ -127,7 +192,7 @@ pub fn chart(title: &str, x_label: &str, y_label: &str, series: &[Series]) -> St
             r#"<text x="{}" y="{:.1}" text-anchor="end">{}</text>"#,
             ml - 6.0,
             y + 4.0,
-            fmt_tick(t)
+            label(t, log[1])
         );
     }
     let _ = writeln!(
@@ -208,7 +273,8 @@ fn fmt_tick(t: f64) -> String {
     if t == 0.0 {
         "0".into()
     } else if t.abs() < 1e-3 || t.abs() >= 1e5 {
-        format!("{t:.1e}")
+        let s = format!("{t:.1e}");
+        s.replace(".0e", "e")
     } else {
         let s = format!("{t:.4}");
         s.trim_end_matches('0').trim_end_matches('.').to_string()

@@ -1074,8 +1074,9 @@ impl<const D: usize> Simulation<D> {
                 _ => (
                     "density",
                     format!(
-                        "rho={value:.2} kg/m^3 = {:.3} rho0, outside the band [{}, {}] rho0",
+                        "rho={value:.2} kg/m^3 = {:.3} rho0 at {:?} m, outside the band [{}, {}] rho0",
                         value / self.params.eos.rho0,
+                        x.as_slice(),
                         self.params.density_band[0],
                         self.params.density_band[1]
                     ),

@@ -269,3 +269,56 @@ fn seed_design_runs_in_3d() {
     assert!((m["rest_h_over_l"].as_f64().unwrap() - 0.035 / 0.37).abs() < 0.005);
     assert!(m["fluid_particles"].as_u64().unwrap() > 25_000);
 }
+
+/// `convergence` on a short run: a three-step ladder and a ranking of three designs write the
+/// CSV, the log-log plot and a report that names the recommended dx and the rank correlation;
+/// a second call with --resume runs nothing again; bad options exit with code 2.
+#[test]
+fn convergence_writes_ladder_ranking_and_resumes() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("conv");
+    let args = |extra: &[&str]| {
+        let mut c = bin();
+        c.args([
+            "convergence",
+            "designs/rajagounder-no-baffle.toml",
+            "--dim",
+            "2",
+            "--dx",
+            "0.008,0.006,0.0042",
+            "--end-time",
+            "0.15",
+            "--rank",
+            "designs/rajagounder-no-baffle.toml,designs/convergence/one-tall-baffle.toml,designs/convergence/three-short-baffles.toml",
+            "--rank-dx",
+            "0.008,0.006",
+            "--quiet",
+            "--out",
+        ])
+        .arg(&out)
+        .args(extra)
+        .current_dir(root());
+        c
+    };
+    assert!(args(&[]).status().unwrap().success());
+    let csv = std::fs::read_to_string(out.join("convergence.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 3 + 3 * 2, "{csv}");
+    let report = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(report.contains("## rate + cubic-spline") && report.contains("Spearman"));
+    assert!(
+        report.contains("| 6 |") || report.contains("| 8 |"),
+        "{report}"
+    );
+    let svg = std::fs::read_to_string(out.join("error_vs_time.svg")).unwrap();
+    assert!(svg.contains("relative error (-)") && svg.contains("wall time (s)"));
+    // resume: every row is reused, so the CSV is unchanged (a re-run would rewrite its
+    // wall-time column)
+    assert!(args(&["--resume"]).status().unwrap().success());
+    assert_eq!(
+        std::fs::read_to_string(out.join("convergence.csv")).unwrap(),
+        csv
+    );
+    // bad input
+    let st = args(&["--density", "sum"]).status().unwrap();
+    assert_eq!(st.code(), Some(2));
+}

@@ -46,6 +46,10 @@ fn nan_density_is_diagnosed() {
     assert_eq!(e.particle, Some(id));
     assert_eq!(e.quantity, "non-finite value");
     assert!(e.to_string().contains("t=0.000000"), "{e}");
+    assert!(
+        e.detail.contains("position [") && e.detail.contains("density NaN"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -60,6 +64,8 @@ fn particle_outside_the_wall_is_diagnosed() {
     assert_eq!(e.particle, Some(id));
     assert_eq!(e.quantity, "position");
     assert!(e.detail.contains("outside the domain"), "{e}");
+    assert!(e.detail.contains("particle at [-0.02"), "{e}");
+    assert!(e.to_string().contains(&format!("of particle {id}")), "{e}");
 }
 
 #[test]
@@ -67,11 +73,18 @@ fn density_outside_the_band_is_diagnosed() {
     let mut s = tank();
     let k = first_fluid(&s);
     s.particles.rho[k] = 1500.0;
+    let id = s.particles.id[k];
     let e = Simulation::new(s.params.clone(), s.particles)
         .err()
         .expect("must stop");
     assert_eq!(e.quantity, "density");
+    assert_eq!(e.particle, Some(id));
     assert!(e.detail.contains("1.500 rho0"), "{e}");
+    // the position is named
+    assert!(
+        e.detail.contains(" at [") && e.detail.contains("] m"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -155,4 +168,81 @@ fn symmetry_plane_mirrors_the_kernel() {
         .find(|&k| (sim2.particles.pos[k] - SVector::<f64, 2>::new(0.5 * dx, mid)).norm() < 1e-9)
         .unwrap();
     assert!(sim2.particles.rho[k] < 0.9 * inner);
+}
+
+/// Wall leakage: liquid fired at 6 m/s (above the 5 m/s, the highest speed of the stability
+/// matrix, `sloshing-opt stability accel-2g`) at a 2-layer baffle and, over it, at the end wall.
+/// No particle may enter the baffle or the wall.
+#[test]
+fn liquid_fired_at_a_thin_baffle_and_a_wall_does_not_cross() {
+    let dx = 0.004;
+    let d = Design::from_toml(
+        &format!(
+            r#"
+[tank]
+length = 0.2
+height = 0.12
+width = 0.1
+fill = 0.3
+[excitation]
+acceleration = 0.0
+duration = 0.0
+end_time = 0.1
+[resolution]
+dx = {dx}
+dim = 2
+[baffles]
+count = 1
+height = 0.06
+thickness = {t}
+[solver]
+c0 = 60.0
+"#,
+            t = 2.0 * dx
+        ),
+        "leak.toml",
+    )
+    .unwrap();
+    let s = generate::<2>(&d).unwrap();
+    let geom = s.realised.clone();
+    assert_eq!(geom.baffle_thickness, 2.0 * dx, "a 2-layer baffle");
+    let mut p = s.particles;
+    let v = 6.0;
+    for k in 0..p.len() {
+        if p.kind[k] == Kind::Fluid {
+            // all the liquid moves right: the part left of the baffle hits it, the rest the wall
+            p.vel[k] = SVector::<f64, 2>::new(v, 0.0);
+        }
+    }
+    let mut sim = Simulation::new(s.params, p).unwrap();
+    let mut worst = 0usize;
+    let mut checked = 0u64;
+    sim.run_until(0.06, |s| {
+        let p = &s.particles;
+        let inside = (0..p.len())
+            .filter(|&i| {
+                p.kind[i] == Kind::Fluid
+                    && sloshing_opt::stability::in_solid(&geom, &p.pos[i], 0.5 * dx)
+            })
+            .count();
+        worst = worst.max(inside);
+        checked += 1;
+    })
+    .unwrap();
+    assert!(checked > 100, "the run must take many steps ({checked})");
+    assert_eq!(worst, 0, "fluid particles entered the baffle or the wall");
+    // the liquid did hit: it moved left again or piled up (the right-moving momentum is spent)
+    let px: f64 = (0..sim.particles.len())
+        .filter(|&i| sim.particles.kind[i] == Kind::Fluid)
+        .map(|i| sim.particles.mass[i] * sim.particles.vel[i][0])
+        .sum();
+    let m: f64 = (0..sim.particles.len())
+        .filter(|&i| sim.particles.kind[i] == Kind::Fluid)
+        .map(|i| sim.particles.mass[i])
+        .sum();
+    assert!(
+        px / m < 0.5 * v,
+        "mean x-velocity {} m/s: the liquid never hit",
+        px / m
+    );
 }

@@ -3,8 +3,18 @@
 
 use std::process::Command;
 
-const COMMANDS: [&str; 9] = [
-    "", "eval", "search", "export", "kfile", "run", "bench", "validate", "help",
+const COMMANDS: [&str; 11] = [
+    "",
+    "eval",
+    "search",
+    "export",
+    "kfile",
+    "run",
+    "bench",
+    "validate",
+    "convergence",
+    "stability",
+    "help",
 ];
 
 #[test]
