@@ -72,7 +72,8 @@ pub enum Command {
 /// Arguments of `validate`.
 #[derive(clap::Args, Debug)]
 pub struct ValidateArgs {
-    /// Cases: dambreak-2d, sloshing [default: both].
+    /// Cases: dambreak-2d, dambreak-3d, sloshing [default: all; with --quick dambreak-3d only when
+    /// named].
     pub cases: Vec<String>,
     /// Coarse versions (dam break at a/20, sloshing at dx = 4 mm) in a few minutes: what CI runs.
     #[arg(long)]
@@ -730,14 +731,18 @@ fn bench_cmd(args: &BenchArgs) -> i32 {
 }
 
 fn validate_cmd(args: &ValidateArgs) -> i32 {
-    let all = ["dambreak-2d", "sloshing"];
+    let all = ["dambreak-2d", "dambreak-3d", "sloshing"];
     for c in &args.cases {
         if !all.contains(&c.as_str()) {
             eprintln!("error: unknown validation case {c}: use {}", all.join(", "));
             return EXIT_INPUT;
         }
     }
-    let want = |c: &str| args.cases.is_empty() || args.cases.iter().any(|x| x == c);
+    let want = |c: &str| {
+        args.cases.iter().any(|x| x == c)
+            || (args.cases.is_empty() && !(args.quick && c == "dambreak-3d"))
+    };
+    let quick = if args.quick { " --quick" } else { "" };
     let out = args.out.clone().unwrap_or_else(|| {
         PathBuf::from(if args.quick {
             "results/validation/quick"
@@ -753,6 +758,7 @@ fn validate_cmd(args: &ValidateArgs) -> i32 {
         })
     });
     let mut dam = None;
+    let mut dam3 = None;
     let mut slosh = None;
     if want("dambreak-2d") {
         match crate::validate::dambreak_report(
@@ -760,8 +766,24 @@ fn validate_cmd(args: &ValidateArgs) -> i32 {
             &args.data,
             &out.join("dambreak-2d"),
             args.quiet,
+            &format!("sloshing-opt validate dambreak-2d{quick}"),
         ) {
             Ok(r) => dam = Some(r),
+            Err(e) => {
+                eprintln!("error: {e}");
+                return EXIT_INPUT;
+            }
+        }
+    }
+    if want("dambreak-3d") {
+        match crate::validate::dambreak_report(
+            Path::new("designs/validation/dambreak-3d.toml"),
+            &args.data,
+            &out.join("dambreak-3d"),
+            args.quiet,
+            "sloshing-opt validate dambreak-3d",
+        ) {
+            Ok(r) => dam3 = Some(r),
             Err(e) => {
                 eprintln!("error: {e}");
                 return EXIT_INPUT;
@@ -784,7 +806,12 @@ fn validate_cmd(args: &ValidateArgs) -> i32 {
         } else {
             "sloshing-opt validate"
         };
-        if let Err(e) = crate::validate::summary_report(&out, d, s, cmd) {
+        let mut dams: Vec<(&str, &[crate::validate::DamBreakResult])> =
+            vec![("dambreak-2d", d.as_slice())];
+        if let Some(d3) = &dam3 {
+            dams.push(("dambreak-3d", d3.as_slice()));
+        }
+        if let Err(e) = crate::validate::summary_report(&out, &dams, s, cmd) {
             eprintln!("error: {e}");
             return EXIT_IO;
         }

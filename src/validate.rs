@@ -198,8 +198,10 @@ pub fn dambreak_report(
     data: &Path,
     out: &Path,
     quiet: bool,
+    command: &str,
 ) -> Result<Vec<DamBreakResult>, String> {
     std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
+    let dim = Scene::from_file(scene_path).map_err(|e| e.to_string())?.dim;
     let mut results = Vec::new();
     for (k, (label, d, kern)) in variants().into_iter().enumerate() {
         let work = out.join(format!("run-{k}"));
@@ -248,7 +250,7 @@ pub fn dambreak_report(
     w(
         "front.svg",
         plot::chart(
-            "Dam break 2D: surge front",
+            &format!("Dam break {dim}D: surge front"),
             "T = t sqrt(2g/a) (-)",
             "Z = x_front / a (-)",
             &fs,
@@ -257,7 +259,7 @@ pub fn dambreak_report(
     w(
         "height.svg",
         plot::chart(
-            "Dam break 2D: residual column at the back wall",
+            &format!("Dam break {dim}D: residual column at the back wall"),
             "tau = t sqrt(g/a) (-)",
             "H = eta / (2a) (-)",
             &hs,
@@ -268,9 +270,14 @@ pub fn dambreak_report(
     use std::fmt::Write;
     let _ = writeln!(
         md,
-        "# Dam break in a box, 2D, against Martin & Moyce (1952)\n"
+        "# Dam break in a box, {dim}D, against Martin & Moyce (1952)\n"
     );
-    let _ = writeln!(md, "Scene `{}` (column a = 2.25 in, height 2a, dx = a/{:.0}); reproduce with `sloshing-opt validate dambreak-2d{}`.\n", scene_path.display(), MM_A / results[0].dx, if scene_path.to_string_lossy().contains("coarse") { " --quick" } else { "" });
+    let _ = writeln!(
+        md,
+        "Scene `{}` (column a = 2.25 in, height 2a, dx = a/{:.0}); reproduce with `{command}`.\n",
+        scene_path.display(),
+        MM_A / results[0].dx
+    );
     let _ = writeln!(md, "Front: Z = x_front/a (largest x of the fluid particles) against T = t sqrt(2g/a), Table 2, for Z > 1.2 (a particle front is meaningful there). Height: H = eta/(2a) on a gauge one dx off the back wall against tau = t sqrt(g/a), Table 6, all points. Errors are relative, at the table's times (linear interpolation of the run).\n");
     let _ = writeln!(md, "| variant | particles | steps | wall time (s) | front error mean / max | height error mean / max | volume drift | status |");
     let _ = writeln!(md, "|---|---|---|---|---|---|---|---|");
@@ -314,7 +321,7 @@ pub fn dambreak_report(
             r.failure.clone().unwrap_or_default()
         );
     }
-    let _ = writeln!(md, "\n![front](front.svg)\n\n![height](height.svg)\n\nReference scatter between transcriptions of Martin & Moyce is 1-3 % (designs/validation/data, shared README); the sloshing tank is in `../sloshing/report.md`; the 3D column, the ramp and the droplet are not implemented yet.");
+    let _ = writeln!(md, "\n![front](front.svg)\n\n![height](height.svg)\n\nReference scatter between transcriptions of Martin & Moyce is 1-3 % (designs/validation/data, shared README); the sloshing tank is in `../sloshing/report.md`; the ramp and the droplet are not implemented yet.");
     crate::io_util::write_atomic(&out.join("summary.csv"), csv.as_bytes())
         .map_err(|e| e.to_string())?;
     crate::io_util::write_atomic(&out.join("report.md"), md.as_bytes())
@@ -652,7 +659,7 @@ pub fn sloshing_report(
 /// The summation-against-rate table over every case: `out/report.md`.
 pub fn summary_report(
     out: &Path,
-    dam: &[DamBreakResult],
+    dams: &[(&str, &[DamBreakResult])],
     slosh: &[SloshResult],
     command: &str,
 ) -> Result<(), String> {
@@ -662,10 +669,18 @@ pub fn summary_report(
         md,
         "# Validation: summation against rate density, every case\n"
     );
+    let links: Vec<String> = dams
+        .iter()
+        .map(|(case, _)| format!("[{case}]({case}/report.md)"))
+        .chain(std::iter::once(
+            "[sloshing](sloshing/report.md)".to_string(),
+        ))
+        .collect();
     let _ = writeln!(
         md,
-        "Reproduce with `{command}` ({} threads). Per case: [dam break](dambreak-2d/report.md), [sloshing](sloshing/report.md).\n",
-        rayon::current_num_threads()
+        "Reproduce with `{command}` ({} threads). Per case: {}.\n",
+        rayon::current_num_threads(),
+        links.join(", ")
     );
     let _ = writeln!(md, "| case | density | kernel | dx (mm) | particles | wall time (s) | accuracy | volume drift | status |");
     let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|");
@@ -676,11 +691,12 @@ pub fn summary_report(
             it.next().unwrap_or("").to_string(),
         )
     };
-    for r in dam {
-        let (d, k) = split(&r.variant);
-        let _ = writeln!(
+    for (case, dam) in dams {
+        for r in dam.iter() {
+            let (d, k) = split(&r.variant);
+            let _ = writeln!(
             md,
-            "| dam break 2D | {d} | {k} | {:.2} | {} | {:.1} | front {:.1} % mean / {:.1} % max, column {:.1} % / {:.1} % | {:.1e} | {} |",
+            "| {case} | {d} | {k} | {:.2} | {} | {:.1} | front {:.1} % mean / {:.1} % max, column {:.1} % / {:.1} % | {:.1e} | {} |",
             r.dx * 1e3,
             r.particles,
             r.wall_seconds,
@@ -691,6 +707,7 @@ pub fn summary_report(
             r.max_volume_drift,
             r.status
         );
+        }
     }
     for r in slosh {
         let (d, k) = split(&r.variant);
@@ -710,7 +727,7 @@ pub fn summary_report(
     }
     let _ = writeln!(
         md,
-        "\nNot implemented yet: the 3D column, the dam break over a ramp and the droplet."
+        "\nNot implemented yet: the dam break over a ramp and the droplet (and the seed's 3D column of L = 0.5 m; the 3D case here is Martin & Moyce's column between two symmetry planes)."
     );
     crate::io_util::write_atomic(&out.join("report.md"), md.as_bytes()).map_err(|e| e.to_string())
 }
