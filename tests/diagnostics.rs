@@ -170,9 +170,9 @@ fn symmetry_plane_mirrors_the_kernel() {
     assert!(sim2.particles.rho[k] < 0.9 * inner);
 }
 
-/// Wall leakage: liquid fired at 6 m/s (above the 5 m/s, the highest speed of the stability
-/// matrix, `sloshing-opt stability accel-2g`) at a 2-layer baffle and, over it, at the end wall.
-/// No particle may enter the baffle or the wall.
+/// Wall leakage: liquid fired at 10 m/s (above the 9.8 m/s, the highest speed of the stability
+/// matrix, reached by the lid jets of `sloshing-opt stability accel-2g`) at a 2-layer baffle and,
+/// over it, at the end wall. No particle may enter the baffle or the wall.
 #[test]
 fn liquid_fired_at_a_thin_baffle_and_a_wall_does_not_cross() {
     let dx = 0.004;
@@ -196,7 +196,7 @@ count = 1
 height = 0.06
 thickness = {t}
 [solver]
-c0 = 60.0
+c0 = 100.0
 "#,
             t = 2.0 * dx
         ),
@@ -207,7 +207,7 @@ c0 = 60.0
     let geom = s.realised.clone();
     assert_eq!(geom.baffle_thickness, 2.0 * dx, "a 2-layer baffle");
     let mut p = s.particles;
-    let v = 6.0;
+    let v = 10.0;
     for k in 0..p.len() {
         if p.kind[k] == Kind::Fluid {
             // all the liquid moves right: the part left of the baffle hits it, the rest the wall
