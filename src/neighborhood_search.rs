@@ -422,14 +422,23 @@ mod tests {
     use super::*;
     use rand::{Rng, SeedableRng};
 
+    /// A grid built over `pos` and the positions in its sorted order.
+    fn sorted_grid<const D: usize>(
+        pos: &[SVector<f64, D>],
+        cell: f64,
+    ) -> (CellGrid<D>, Vec<SVector<f64, D>>) {
+        let mut g = CellGrid::<D>::new(cell);
+        g.build(pos).unwrap();
+        let sorted = g.perm().iter().map(|&k| pos[k as usize]).collect();
+        (g, sorted)
+    }
+
     fn grid_pairs<const D: usize>(
         pos: &[SVector<f64, D>],
         radius: f64,
         cell: f64,
     ) -> Vec<(usize, usize)> {
-        let mut g = CellGrid::<D>::new(cell);
-        g.build(pos).unwrap();
-        let sorted: Vec<_> = g.perm().iter().map(|&k| pos[k as usize]).collect();
+        let (g, sorted) = sorted_grid(pos, cell);
         let mut out = Vec::new();
         for (k, x) in sorted.iter().enumerate() {
             g.for_each_neighbor(&sorted, x, radius, |j, _, _| {
@@ -450,9 +459,7 @@ mod tests {
         radius: f64,
         cell: f64,
     ) -> Vec<(usize, usize)> {
-        let mut g = CellGrid::<D>::new(cell);
-        g.build(pos).unwrap();
-        let sorted: Vec<_> = g.perm().iter().map(|&k| pos[k as usize]).collect();
+        let (g, sorted) = sorted_grid(pos, cell);
         let ns = g.slab_count(radius);
         let slab_of = |k: usize| (0..ns).find(|&s| k < g.slab_start(s + 1, radius)).unwrap();
         assert_eq!(g.slab_start(0, radius), 0);
