@@ -1,30 +1,27 @@
 //! sloshing-opt: baffle design for partly filled tanks with a weakly-compressible SPH solver.
 //!
-//! The binary is a thin layer over this library (`cli`); every command is callable from tests.
-//! Data flow: a design file ([`design`]) -> particles and parameters ([`generator`]) -> the time
-//! integrator ([`solver`], using [`kernel`], [`equations`], [`neighborhood_search`]) -> gauges
-//! ([`gauge`]) and metrics ([`eval`]) -> files (CSV, JSON, VTK via [`vtk_output`]).
+//! The binary is a thin layer over this library ([`cli`]); every command is callable from tests.
+//! Data flows one way through the layers (no module imports one above it):
+//!
+//! ```text
+//! io (input errors, atomic files, csv, plots, vtk)   sph (kernels, equations, particles,
+//!        ^                                              neighbours, solver, the run loop)
+//!        |                                                  ^
+//!  tank: design file -> generator (particles + SimParams) -> run loop -> gauges -> metrics (eval)
+//!  scene: scene file / LS-DYNA keyword file -> particles + SimParams -> run loop -> probes
+//!  search: search file -> candidate designs -> tank::eval -> objective, cache, Pareto, report
+//!  studies: bench, convergence, stability, validation (use tank, scene and sph)
+//!  cli: clap commands over all of the above
+//! ```
+//!
+//! `docs/architecture.md` has the picture with every file.
 
 #![warn(missing_docs)]
 
-pub mod bench;
 pub mod cli;
-pub mod convergence;
-pub mod design;
-pub mod equations;
-pub mod eval;
-pub mod free_surface;
-pub mod gauge;
-pub mod generator;
-pub mod io_util;
-pub mod kernel;
-pub mod kfile;
-pub mod neighborhood_search;
-pub mod particles;
-pub mod plot;
+pub mod io;
 pub mod scene;
 pub mod search;
-pub mod solver;
-pub mod stability;
-pub mod validate;
-pub mod vtk_output;
+pub mod sph;
+pub mod studies;
+pub mod tank;

@@ -1,12 +1,12 @@
 //! Instabilities are diagnosed with the time, the particle and the quantity.
 
 use nalgebra::SVector;
-use sloshing_opt::design::Design;
-use sloshing_opt::generator::generate;
-use sloshing_opt::particles::Kind;
-use sloshing_opt::solver::{Plane, Simulation};
+use sloshing_opt::tank::design::Design;
+use sloshing_opt::tank::generator::generate;
+use sloshing_opt::sph::particles::Kind;
+use sloshing_opt::sph::solver::{Plane, Simulation};
 
-fn tank() -> sloshing_opt::generator::Setup<2> {
+fn tank() -> sloshing_opt::tank::generator::Setup<2> {
     let d = Design::from_toml(
         r#"
 [tank]
@@ -28,7 +28,7 @@ dim = 2
     generate::<2>(&d).unwrap()
 }
 
-fn first_fluid(s: &sloshing_opt::generator::Setup<2>) -> usize {
+fn first_fluid(s: &sloshing_opt::tank::generator::Setup<2>) -> usize {
     (0..s.particles.len())
         .find(|&k| s.particles.kind[k] == Kind::Fluid)
         .unwrap()
@@ -105,14 +105,14 @@ fn time_step_collapse_is_diagnosed() {
 /// to the plane equals that of the interior.
 #[test]
 fn symmetry_plane_mirrors_the_kernel() {
-    use sloshing_opt::design::SolverOptions;
+    use sloshing_opt::sph::options::SolverOptions;
     let _ = SolverOptions::default();
     let mut s = tank();
-    s.params.density = sloshing_opt::solver::DensityMethod::Summation;
+    s.params.density = sloshing_opt::sph::solver::DensityMethod::Summation;
     s.params.shepard = false;
     // keep only fluid particles, and put a symmetry plane at x = 0 instead of the left wall
     let p = &s.particles;
-    let mut q = sloshing_opt::particles::Particles::<2>::default();
+    let mut q = sloshing_opt::sph::particles::Particles::<2>::default();
     for k in 0..p.len() {
         if p.kind[k] == Kind::Fluid {
             // twice the rest mass: the summation density (about 2 rho0 inside) stays clear of
@@ -152,7 +152,7 @@ fn symmetry_plane_mirrors_the_kernel() {
     // and without the plane the edge density is clearly deficient
     let mut p2 = s.params.clone();
     p2.symmetry.clear();
-    let mut q2 = sloshing_opt::particles::Particles::<2>::default();
+    let mut q2 = sloshing_opt::sph::particles::Particles::<2>::default();
     for k in 0..sim.particles.len() {
         q2.push(
             sim.particles.pos[k],
@@ -217,12 +217,12 @@ c0 = 100.0
     let mut sim = Simulation::new(s.params, p).unwrap();
     let mut worst = 0usize;
     let mut checked = 0u64;
-    sim.run_until(0.06, |s| {
+    sloshing_opt::sph::run::run_until(&mut sim, 0.06, |s| {
         let p = &s.particles;
         let inside = (0..p.len())
             .filter(|&i| {
                 p.kind[i] == Kind::Fluid
-                    && sloshing_opt::stability::in_solid(&geom, &p.pos[i], 0.5 * dx)
+                    && sloshing_opt::studies::stability::in_solid(&geom, &p.pos[i], 0.5 * dx)
             })
             .count();
         worst = worst.max(inside);

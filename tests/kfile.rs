@@ -2,7 +2,7 @@
 //! from tests/data/kfiles/SOURCES.md and the EXPECT headers of the edge files).
 
 use proptest::prelude::*;
-use sloshing_opt::kfile::{read, KFile, Units};
+use sloshing_opt::scene::kfile::{read, KFile, Units};
 use std::path::{Path, PathBuf};
 
 fn dir() -> PathBuf {
@@ -13,7 +13,7 @@ fn load(rel: &str) -> KFile {
     read(&dir().join(rel), Units::MKgS, &[]).unwrap_or_else(|e| panic!("{rel}: {e}"))
 }
 
-fn particle(k: &KFile, nid: i64) -> &sloshing_opt::kfile::KParticle {
+fn particle(k: &KFile, nid: i64) -> &sloshing_opt::scene::kfile::KParticle {
     k.particles
         .iter()
         .find(|p| p.nid == nid)

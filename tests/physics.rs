@@ -3,13 +3,13 @@
 //! acceleration and the free sloshing period.
 
 use nalgebra::SVector;
-use sloshing_opt::design::Design;
-use sloshing_opt::equations::Tait;
-use sloshing_opt::eval::{run_design, RunOptions};
-use sloshing_opt::generator::generate;
-use sloshing_opt::kernel::KernelKind;
-use sloshing_opt::particles::{group, Kind, Particles};
-use sloshing_opt::solver::{BodyForce, DensityMethod, Repulsion, SimParams, Simulation};
+use sloshing_opt::tank::design::Design;
+use sloshing_opt::sph::equations::Tait;
+use sloshing_opt::tank::eval::{run_design, RunOptions};
+use sloshing_opt::tank::generator::generate;
+use sloshing_opt::sph::kernel::KernelKind;
+use sloshing_opt::sph::particles::{group, Kind, Particles};
+use sloshing_opt::sph::solver::{BodyForce, DensityMethod, Repulsion, SimParams, Simulation};
 
 fn free_params(density: DensityMethod) -> SimParams<2> {
     let dx = 0.005;
@@ -118,7 +118,7 @@ dim = 2
     let depth = setup.realised.fill_height;
     let mut sim = Simulation::new(setup.params.clone(), setup.particles).unwrap();
     let v0 = sim.fluid_volume();
-    sim.run_until(1.0, |_| {}).unwrap();
+    sloshing_opt::sph::run::run_until(&mut sim, 1.0, |_| {}).unwrap();
     let g = 9.81;
     let vmax = (0..sim.particles.len())
         .filter(|&k| sim.particles.kind[k] == Kind::Fluid)

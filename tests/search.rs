@@ -63,11 +63,7 @@ fn setup(dir: &Path, search: &str) -> std::path::PathBuf {
 }
 
 fn rows(csv: &Path) -> Vec<Vec<String>> {
-    let text = std::fs::read_to_string(csv).unwrap();
-    text.lines()
-        .skip(1)
-        .map(sloshing_opt::search::split_csv)
-        .collect()
+    sloshing_opt::io::csv::Table::read(csv).unwrap().rows
 }
 
 /// Acceptance 3: kill -9 after the first finished candidate, resume, and compare with an

@@ -10,9 +10,9 @@
 //! see the scene); we assert 10 %, 5 % (the acceptance's bound) and 1e-3 (the acceptance's
 //! bound). The run is bit-identical on any thread count, so the drift bound is not flaky.
 
-use sloshing_opt::kernel::KernelKind;
-use sloshing_opt::solver::DensityMethod;
-use sloshing_opt::validate::dambreak_variant;
+use sloshing_opt::sph::kernel::KernelKind;
+use sloshing_opt::sph::solver::DensityMethod;
+use sloshing_opt::studies::validation::dambreak::dambreak_variant;
 use std::path::Path;
 
 #[test]
@@ -59,7 +59,7 @@ fn dambreak_2d_matches_martin_moyce() {
 /// column drains, and the volume holds within the acceptance's 0.1 % (measured 6.5e-4).
 #[test]
 fn ramp_holds_its_liquid_and_bounds() {
-    use sloshing_opt::free_surface::{ramp_run, RampGeometry};
+    use sloshing_opt::studies::validation::ramp::{ramp_run, RampGeometry};
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let dir = tempfile::tempdir().unwrap();
     let r = ramp_run(
@@ -110,7 +110,7 @@ fn ramp_holds_its_liquid_and_bounds() {
 /// the pool; the volume holds within 0.1 % (measured 8.4e-4).
 #[test]
 fn droplet_crater_is_symmetric() {
-    use sloshing_opt::free_surface::{droplet_run, DropletGeometry};
+    use sloshing_opt::studies::validation::droplet::{droplet_run, DropletGeometry};
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let dir = tempfile::tempdir().unwrap();
     let r = droplet_run(

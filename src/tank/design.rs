@@ -1,38 +1,10 @@
 //! Tank-and-baffle design files (TOML). Every key, its unit and default are documented in
 //! `docs/design-format.md`; unknown keys are errors.
 
-use crate::kernel::KernelKind;
-use crate::solver::DensityMethod;
+use crate::io::input::{parse_toml, stem_or, DesignError};
+use crate::sph::options::SolverOptions;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
-
-/// An error in a design file: which file, which key, what is wrong and what is allowed.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{file}: {message}")]
-pub struct DesignError {
-    /// the file (or `<design>` for designs built in code)
-    pub file: String,
-    /// the key at fault (`tank.fill`), or empty for syntax errors
-    pub key: String,
-    /// the full message
-    pub message: String,
-}
-
-impl DesignError {
-    /// An error about `key`.
-    pub fn key(key: &str, message: impl Into<String>) -> Self {
-        DesignError {
-            file: "<design>".into(),
-            key: key.into(),
-            message: format!("{key}: {}", message.into()),
-        }
-    }
-    /// Attach the file name.
-    pub fn in_file(mut self, file: &str) -> Self {
-        self.file = file.into();
-        self
-    }
-}
 
 /// The tank: a closed box (floor, four walls, lid). Axes: x along the length (the excitation),
 /// y across the width (3D only), z up.
@@ -124,87 +96,6 @@ impl Default for Resolution {
     }
 }
 
-/// How tank walls and baffles are modelled.
-#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq, Default)]
-#[serde(rename_all = "kebab-case")]
-pub enum BoundaryMethod {
-    /// fixed boundary particles, as many layers as the kernel support needs (default)
-    #[default]
-    FixedParticles,
-    /// Monaghan (1994) repulsive particles, one layer
-    Repulsive,
-    /// tank walls as reflective planes with damping; baffles stay fixed particles
-    Reflective,
-}
-
-/// Solver options. All have defaults.
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields, default)]
-pub struct SolverOptions {
-    /// kernel: cubic-spline (default), wendland-c2, poly6, spiky, lucy, gaussian
-    pub kernel: KernelKind,
-    /// smoothing length over particle spacing h/dx; default 1.2
-    pub h_ratio: f64,
-    /// density approach: rate (default) or summation
-    pub density: DensityMethod,
-    /// Shepard normalisation of the summation density by sum (m_j/rho_j) W_ij with the previous
-    /// densities; default false (with equal masses it only filters the previous densities)
-    pub shepard: bool,
-    /// delta-SPH density diffusion coefficient (rate density); default 0.1, 0 allowed
-    pub delta: f64,
-    /// Monaghan artificial viscosity alpha; default 0.01, 0 allowed
-    pub alpha: f64,
-    /// dynamic viscosity mu (Pa s) of the Morris laminar term; default 1.0e-3 (water), 0 allowed
-    pub viscosity: f64,
-    /// rest density rho0 (kg/m^3); default 1000
-    pub rho0: f64,
-    /// Tait exponent gamma; default 7
-    pub gamma: f64,
-    /// speed of sound c0 (m/s); default: c0_factor x the expected maximum speed
-    pub c0: Option<f64>,
-    /// c0 over the expected maximum speed, used when c0 is not given; default 10
-    pub c0_factor: f64,
-    /// Courant number C of dt = C min(h/(c0+v_max), sqrt(h/a_max), h^2/nu); default 0.2
-    pub cfl: f64,
-    /// allowed fluid density band as fractions of rho0; default [0.7, 1.3]
-    pub density_band: [f64; 2],
-    /// the run stops if dt falls below this fraction of the initial C h/c0; default 1e-3
-    pub dt_floor_ratio: f64,
-    /// walls and baffles: fixed-particles (default), repulsive, reflective
-    pub boundary: BoundaryMethod,
-    /// fraction of normal velocity lost at a reflective wall; default 0.1
-    pub wall_damping: f64,
-    /// velocity relaxation rate (1/s) for steady-state runs; default 0 (off)
-    pub damping_rate: f64,
-    /// relaxation applies while t < damping_until (s); default 0
-    pub damping_until: f64,
-}
-
-impl Default for SolverOptions {
-    fn default() -> Self {
-        SolverOptions {
-            kernel: KernelKind::CubicSpline,
-            h_ratio: 1.2,
-            density: DensityMethod::Rate,
-            shepard: false,
-            delta: 0.1,
-            alpha: 0.01,
-            viscosity: 1.0e-3,
-            rho0: 1000.0,
-            gamma: 7.0,
-            c0: None,
-            c0_factor: 10.0,
-            cfl: 0.2,
-            density_band: [0.7, 1.3],
-            dt_floor_ratio: 1e-3,
-            boundary: BoundaryMethod::FixedParticles,
-            wall_damping: 0.1,
-            damping_rate: 0.0,
-            damping_until: 0.0,
-        }
-    }
-}
-
 /// Output cadence and gauges.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
@@ -254,88 +145,6 @@ pub struct Design {
     /// output options
     #[serde(default)]
     pub output: Output,
-}
-
-/// Parse TOML text into `T`; a syntax error or an unknown key names the file, the dotted key
-/// and the line.
-pub fn parse_toml<T: serde::de::DeserializeOwned>(
-    text: &str,
-    file: &str,
-) -> Result<T, DesignError> {
-    toml::from_str(text).map_err(|e| {
-        let key = e.span().map(|s| key_at(text, s.start)).unwrap_or_default();
-        let detail = format!("{e}").trim_end().to_string();
-        DesignError {
-            file: file.into(),
-            message: if key.is_empty() {
-                detail
-            } else {
-                format!("{key}: {detail}")
-            },
-            key,
-        }
-    })
-}
-
-/// Read a TOML file (`what` names its kind in the error) into `T`.
-pub fn read_toml<T: serde::de::DeserializeOwned>(
-    path: &Path,
-    what: &str,
-) -> Result<T, DesignError> {
-    let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| DesignError {
-        file: file.clone(),
-        key: String::new(),
-        message: format!("cannot read the {what} file: {e}"),
-    })?;
-    parse_toml(&text, &file)
-}
-
-/// The file stem of a path, or `default`.
-pub fn stem_or(path: &Path, default: &str) -> String {
-    path.file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_else(|| default.into())
-}
-
-impl SolverOptions {
-    /// The solver parameters these options give at spacing `dx` with speed of sound `c0` (no
-    /// walls or symmetry planes: the caller adds them).
-    pub fn params<const D: usize>(
-        &self,
-        dx: f64,
-        c0: f64,
-        body: crate::solver::BodyForce,
-        repulsion: crate::solver::Repulsion,
-        domain: Option<crate::solver::Domain<D>>,
-    ) -> crate::solver::SimParams<D> {
-        let h = self.h_ratio * dx;
-        crate::solver::SimParams {
-            kernel: self.kernel,
-            h,
-            dx,
-            eos: crate::equations::Tait {
-                rho0: self.rho0,
-                c0,
-                gamma: self.gamma,
-            },
-            density: self.density,
-            shepard: self.shepard,
-            delta: self.delta,
-            alpha: self.alpha,
-            mu: self.viscosity,
-            cfl: self.cfl,
-            body,
-            damping_rate: self.damping_rate,
-            damping_until: self.damping_until,
-            walls: Vec::new(),
-            symmetry: Vec::new(),
-            repulsion,
-            domain,
-            density_band: self.density_band,
-            dt_floor: self.dt_floor_ratio * self.cfl * h / c0,
-        }
-    }
 }
 
 impl Design {
@@ -524,34 +333,6 @@ fn finite_nonneg(key: &str, v: f64) -> Result<(), DesignError> {
             key,
             format!("{v} is not allowed: it must be a number >= 0"),
         ))
-    }
-}
-
-/// The dotted key around byte offset `pos` of a TOML text: the nearest `[table]` header above
-/// plus the key on that line.
-fn key_at(text: &str, pos: usize) -> String {
-    let pos = pos.min(text.len());
-    let before = &text[..pos];
-    let line_start = before.rfind('\n').map(|i| i + 1).unwrap_or(0);
-    let line_end = text[pos..]
-        .find('\n')
-        .map(|i| pos + i)
-        .unwrap_or(text.len());
-    let line = text[line_start..line_end].trim();
-    let table = before
-        .lines()
-        .rev()
-        .map(str::trim)
-        .find(|l| l.starts_with('[') && l.ends_with(']'))
-        .map(|l| l.trim_matches(|c| c == '[' || c == ']').trim().to_string());
-    let key = line.split('=').next().unwrap_or("").trim();
-    if line.starts_with('[') {
-        return line.trim_matches(|c| c == '[' || c == ']').to_string();
-    }
-    match table {
-        Some(t) if !key.is_empty() => format!("{t}.{key}"),
-        Some(t) => t,
-        None => key.to_string(),
     }
 }
 

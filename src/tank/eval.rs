@@ -4,39 +4,50 @@
 //! time series out) that the search calls for every candidate; [`evaluate`] adds the files of
 //! `sloshing-opt eval`.
 
-use crate::design::{Design, DesignError};
-use crate::gauge::WallGauge;
-use crate::generator::{generate, Realised};
-use crate::io_util::write_atomic;
-use crate::particles::Kind;
-use crate::solver::{Instability, Simulation};
-use crate::vtk_output;
-use indicatif::{ProgressBar, ProgressStyle};
-use serde::Serialize;
-use std::io::IsTerminal;
+use crate::io::input::DesignError;
+use crate::tank::design::Design;
+use crate::tank::gauge::WallGauge;
+use crate::tank::generator::{generate, Realised};
+use crate::io::atomic::write_atomic;
+use crate::sph::particles::Kind;
+use crate::sph::solver::{Instability, Simulation};
+use crate::io::vtk::{self, FrameSeries};
+use crate::sph::run::{run, Progress, RunControl, Sampling};
+use crate::io::csv::{fixed, sci};
+use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-/// One row of `timeseries.csv`.
-#[derive(Clone, Copy, Debug, Serialize, PartialEq)]
+/// One row of `timeseries.csv` (written with the `csv` crate; the precision of each column is
+/// its `serialize_with`).
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Default)]
 pub struct Sample {
     /// time (s)
+    #[serde(serialize_with = "fixed::<6, _>")]
     pub t: f64,
     /// tau = t sqrt(a/L) (with g in place of a when a = 0)
+    #[serde(serialize_with = "fixed::<6, _>")]
     pub tau: f64,
     /// h_right / L
+    #[serde(serialize_with = "fixed::<6, _>")]
     pub h_over_l: f64,
     /// free-surface height at the left wall gauge (m above the floor)
+    #[serde(serialize_with = "fixed::<6, _>")]
     pub h_left: f64,
     /// free-surface height at the right wall gauge (m above the floor)
+    #[serde(serialize_with = "fixed::<6, _>")]
     pub h_right: f64,
     /// (sum m/rho - V0)/V0 over the fluid
+    #[serde(serialize_with = "sci::<6, _>")]
     pub volume_drift: f64,
     /// fluid kinetic energy (J; J/m in 2D)
+    #[serde(serialize_with = "sci::<6, _>")]
     pub kinetic_energy: f64,
     /// time step at this instant (s)
+    #[serde(serialize_with = "sci::<4, _>")]
     pub dt: f64,
     /// largest fluid speed (m/s)
+    #[serde(serialize_with = "fixed::<5, _>")]
     pub max_speed: f64,
 }
 
@@ -91,15 +102,6 @@ pub struct Metrics {
     pub failure: Option<String>,
     /// the realised geometry
     pub geometry: Realised,
-}
-
-/// How to report progress.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Progress {
-    /// no output
-    Quiet,
-    /// an indicatif bar on a terminal, plain lines every 10 % otherwise
-    Auto,
 }
 
 /// Options of a run.
@@ -165,173 +167,149 @@ pub fn run_design(design: &Design, opts: &RunOptions) -> Result<RunOutput, EvalE
     }
 }
 
-fn run_dim<const D: usize>(design: &Design, opts: &RunOptions) -> Result<RunOutput, EvalError> {
-    let setup = generate::<D>(design)?;
-    let geom = setup.realised.clone();
-    let dx = geom.dx;
-    let params = setup.params.clone();
-    let n_fluid = setup.particles.count(Kind::Fluid);
-    let n_boundary = setup.particles.len() - n_fluid;
-    let offset = design.output.gauge_offset.unwrap_or(geom.layers as f64) * dx;
-    let y_mid = 0.5 * geom.width;
-    let left = WallGauge::<D>::near_wall(0.0, 1.0, offset, y_mid, geom.height, dx);
-    let right = WallGauge::<D>::near_wall(geom.length, -1.0, offset, y_mid, geom.height, dx);
-    let l = geom.length;
-    let a_ref = if design.excitation.acceleration.abs() > 0.0 {
-        design.excitation.acceleration.abs()
-    } else {
-        design.excitation.gravity.max(1e-12)
-    };
-    let tau_of = |t: f64| t * (a_ref / l).sqrt();
-    let end_time = design.excitation.end_time;
-    let interval = design.output.interval;
+/// The wall gauges of a tank and the tau scale of its time axis.
+struct Gauges<const D: usize> {
+    left: WallGauge<D>,
+    right: WallGauge<D>,
+    length: f64,
+    /// sqrt(a/L) (with g in place of a when a = 0), so tau = t x this (1/s)
+    tau_rate: f64,
+}
 
-    let started = Instant::now();
-    let mut samples = Vec::new();
-    let mut frames: Vec<(f64, String)> = Vec::new();
-    let bar = progress_bar(opts.progress, end_time);
-    let mut next_line = 0.1;
+impl<const D: usize> Gauges<D> {
+    fn new(design: &Design, geom: &Realised) -> Self {
+        let dx = geom.dx;
+        let offset = design.output.gauge_offset.unwrap_or(geom.layers as f64) * dx;
+        let y_mid = 0.5 * geom.width;
+        let a_ref = if design.excitation.acceleration.abs() > 0.0 {
+            design.excitation.acceleration.abs()
+        } else {
+            design.excitation.gravity.max(1e-12)
+        };
+        Gauges {
+            left: WallGauge::<D>::near_wall(0.0, 1.0, offset, y_mid, geom.height, dx),
+            right: WallGauge::<D>::near_wall(geom.length, -1.0, offset, y_mid, geom.height, dx),
+            length: geom.length,
+            tau_rate: (a_ref / geom.length).sqrt(),
+        }
+    }
 
-    let mut sim = match Simulation::new(params, setup.particles) {
-        Ok(s) => s,
-        Err(inst) => {
-            let metrics = summarise(
-                design,
-                &geom,
-                &[],
-                n_fluid,
-                n_boundary,
-                0,
-                0.0,
-                &inst_to_status(Some(&inst)),
-                &setup.params,
-                left.x(),
-                right.x(),
-                started,
-            );
-            return Ok(RunOutput {
-                metrics,
-                samples,
-                failure: Some(inst),
-                peak_snapshot: None,
-            });
-        }
-    };
-    let v0 = sim.fluid_volume();
-    let mut peak_snapshot: Option<(f64, vtkio::Vtk)> = None;
-    let mut record = |sim: &Simulation<D>, samples: &mut Vec<Sample>| {
-        let hl = left.height(sim);
-        let hr = right.height(sim);
-        if opts.capture_peak && peak_snapshot.as_ref().is_none_or(|(p, _)| hr / l > *p) {
-            let title = format!(
-                "{} at peak H/L = {:.4}, t = {:.4} s",
-                design.name,
-                hr / l,
-                sim.time
-            );
-            peak_snapshot = Some((hr / l, vtk_output::particles_vtk(sim, &title, |_| true)));
-        }
-        samples.push(Sample {
+    /// The sample of the current state; `v0` is the fluid volume at t = 0.
+    fn sample(&self, sim: &Simulation<D>, v0: f64) -> Sample {
+        let hl = self.left.height(sim);
+        let hr = self.right.height(sim);
+        Sample {
             t: sim.time,
-            tau: tau_of(sim.time),
-            h_over_l: hr / l,
+            tau: sim.time * self.tau_rate,
+            h_over_l: hr / self.length,
             h_left: hl,
             h_right: hr,
             volume_drift: (sim.fluid_volume() - v0) / v0,
             kinetic_energy: sim.kinetic_energy(),
             dt: sim.dt,
             max_speed: sim.v_max,
-        });
-    };
-    let write_frame =
-        |sim: &Simulation<D>, frames: &mut Vec<(f64, String)>| -> Result<(), EvalError> {
-            if let Some(dir) = &opts.frames_dir {
-                std::fs::create_dir_all(dir).map_err(|e| io_err(dir, e))?;
-                let name = format!("frame_{:05}.vtp", frames.len());
-                let path = dir.join(&name);
-                vtk_output::write_frame(sim, &path).map_err(|e| io_err(&path, e))?;
-                frames.push((sim.time, name));
-            }
-            Ok(())
-        };
-    record(&sim, &mut samples);
-    let mut sample_count = 0usize;
-    if opts.vtk_every.is_some() {
-        write_frame(&sim, &mut frames)?;
+        }
     }
-    let mut failure = None;
-    while sim.time < end_time - 1e-12 {
-        if sim.time + sim.dt > end_time {
-            sim.dt = (end_time - sim.time).max(1e-15);
-        }
-        if let Err(e) = sim.step() {
-            failure = Some(e);
-            break;
-        }
-        let next_sample = (samples.len() as f64) * interval;
-        if sim.time >= next_sample - 1e-12 || sim.time >= end_time - 1e-12 {
-            record(&sim, &mut samples);
-            sample_count += 1;
-            if let Some(every) = opts.vtk_every {
-                if every > 0 && sample_count.is_multiple_of(every) {
-                    write_frame(&sim, &mut frames)?;
-                }
-            }
-        }
-        if let Some(b) = &bar {
-            b.set_position((sim.time / end_time * 1000.0) as u64);
-            if sim.steps % 50 == 0 {
-                let rate = sim.steps as f64 / started.elapsed().as_secs_f64().max(1e-9);
-                b.set_message(format!(
-                    "t={:.3} s, {} steps, {:.0} steps/s",
-                    sim.time, sim.steps, rate
-                ));
-            }
-        } else if opts.progress == Progress::Auto && sim.time / end_time >= next_line {
-            let el = started.elapsed().as_secs_f64();
-            let frac = sim.time / end_time;
-            eprintln!(
-                "{}: t={:.3}/{end_time} s ({:.0} %), {} steps, {:.0} s elapsed, ETA {:.0} s",
-                design.name,
-                sim.time,
-                100.0 * frac,
-                sim.steps,
-                el,
-                el * (1.0 - frac) / frac.max(1e-9)
+}
+
+/// What a run of a design has found so far.
+struct Record {
+    samples: Vec<Sample>,
+    /// (H/L, all particles) at the highest H/L so far (with `capture_peak`)
+    peak: Option<(f64, vtkio::Vtk)>,
+}
+
+impl Record {
+    fn keep_peak<const D: usize>(&mut self, design: &Design, sim: &Simulation<D>, hl: f64) {
+        if self.peak.as_ref().is_none_or(|(p, _)| hl > *p) {
+            let title = format!(
+                "{} at peak H/L = {:.4}, t = {:.4} s",
+                design.name, hl, sim.time
             );
-            next_line += 0.1;
+            self.peak = Some((hl, vtk::particles_vtk(sim, &title, |_| true)));
         }
     }
-    if let Some(b) = &bar {
-        b.finish_and_clear();
-    }
-    if opts.vtk_every.is_some() {
-        if let Some(dir) = &opts.frames_dir {
-            let path = dir.join(format!("{}.pvd", design.name));
-            vtk_output::write_pvd(&path, &frames).map_err(|e| io_err(&path, e))?;
+}
+
+fn run_dim<const D: usize>(design: &Design, opts: &RunOptions) -> Result<RunOutput, EvalError> {
+    let setup = generate::<D>(design)?;
+    let geom = setup.realised.clone();
+    let n_fluid = setup.particles.count(Kind::Fluid);
+    let counts = (n_fluid, setup.particles.len() - n_fluid);
+    let gauges = Gauges::<D>::new(design, &geom);
+    let started = Instant::now();
+    let params0 = setup.params.clone();
+    let summary = |samples: &[Sample], sim: Option<&Simulation<D>>, failure: Option<&Instability>| {
+        let (steps, time, params) = match sim {
+            Some(s) => (s.steps, s.time, &s.params),
+            None => (0, 0.0, &params0),
+        };
+        let run = RunFacts {
+            counts,
+            steps,
+            time,
+            status: inst_to_status(failure),
+            gauge_x: (gauges.left.x(), gauges.right.x()),
+            started,
+        };
+        summarise(design, &geom, samples, params, &run)
+    };
+    let mut sim = match Simulation::new(setup.params, setup.particles) {
+        Ok(s) => s,
+        Err(inst) => {
+            return Ok(RunOutput {
+                metrics: summary(&[], None, Some(&inst)),
+                samples: Vec::new(),
+                failure: Some(inst),
+                peak_snapshot: None,
+            });
         }
+    };
+    let v0 = sim.fluid_volume();
+    let mut rec = Record {
+        samples: Vec::new(),
+        peak: None,
+    };
+    let mut frames = opts.frames_dir.clone().map(FrameSeries::new);
+    let ctl = RunControl {
+        label: &design.name,
+        end_time: design.excitation.end_time,
+        sampling: Sampling::Interval(design.output.interval),
+        frame_every: opts.vtk_every,
+        progress: opts.progress,
+    };
+    let failure = run(&mut sim, &ctl, |sim, info| {
+        let s = gauges.sample(sim, v0);
+        if opts.capture_peak {
+            rec.keep_peak(design, sim, s.h_over_l);
+        }
+        rec.samples.push(s);
+        match (&mut frames, info.frame) {
+            (Some(f), true) => f.write(sim).map_err(EvalError::Io),
+            _ => Ok(()),
+        }
+    })?;
+    if let Some(f) = &frames {
+        f.finish(&design.name).map_err(EvalError::Io)?;
     }
-    let status = inst_to_status(failure.as_ref());
-    let metrics = summarise(
-        design,
-        &geom,
-        &samples,
-        n_fluid,
-        n_boundary,
-        sim.steps,
-        sim.time,
-        &status,
-        &sim.params,
-        left.x(),
-        right.x(),
-        started,
-    );
     Ok(RunOutput {
-        metrics,
-        samples,
+        metrics: summary(&rec.samples, Some(&sim), failure.as_ref()),
+        samples: rec.samples,
         failure,
-        peak_snapshot: peak_snapshot.map(|p| p.1),
+        peak_snapshot: rec.peak.map(|p| p.1),
     })
+}
+
+/// Counts, times and status of a run, for its metrics.
+struct RunFacts {
+    /// (fluid, boundary) particles
+    counts: (usize, usize),
+    steps: u64,
+    time: f64,
+    status: (String, Option<String>),
+    /// x of the (left, right) gauge lines (m)
+    gauge_x: (f64, f64),
+    started: Instant,
 }
 
 fn inst_to_status(inst: Option<&Instability>) -> (String, Option<String>) {
@@ -341,22 +319,17 @@ fn inst_to_status(inst: Option<&Instability>) -> (String, Option<String>) {
     }
 }
 
-#[allow(clippy::too_many_arguments)]
 fn summarise<const D: usize>(
     design: &Design,
     geom: &Realised,
     samples: &[Sample],
-    n_fluid: usize,
-    n_boundary: usize,
-    steps: u64,
-    time: f64,
-    status: &(String, Option<String>),
-    params: &crate::solver::SimParams<D>,
-    gauge_x_left: f64,
-    gauge_x_right: f64,
-    started: Instant,
+    params: &crate::sph::solver::SimParams<D>,
+    run: &RunFacts,
 ) -> Metrics {
-    let wall = started.elapsed().as_secs_f64();
+    let (n_fluid, n_boundary) = run.counts;
+    let (steps, time, status) = (run.steps, run.time, &run.status);
+    let (gauge_x_left, gauge_x_right) = run.gauge_x;
+    let wall = run.started.elapsed().as_secs_f64();
     let rest = samples
         .first()
         .map(|s| s.h_over_l)
@@ -410,39 +383,6 @@ fn summarise<const D: usize>(
     }
 }
 
-fn progress_bar(progress: Progress, _end_time: f64) -> Option<ProgressBar> {
-    if progress != Progress::Auto || !std::io::stderr().is_terminal() {
-        return None;
-    }
-    let bar = ProgressBar::new(1000);
-    bar.set_style(
-        ProgressStyle::with_template("{elapsed_precise} [{bar:40}] {percent:>3}% ETA {eta} {msg}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
-    Some(bar)
-}
-
-/// The time series as CSV text.
-pub fn timeseries_csv(samples: &[Sample]) -> String {
-    let mut s =
-        String::from("t,tau,h_over_l,h_left,h_right,volume_drift,kinetic_energy,dt,max_speed\n");
-    for r in samples {
-        s.push_str(&format!(
-            "{:.6},{:.6},{:.6},{:.6},{:.6},{:.6e},{:.6e},{:.4e},{:.5}\n",
-            r.t,
-            r.tau,
-            r.h_over_l,
-            r.h_left,
-            r.h_right,
-            r.volume_drift,
-            r.kinetic_energy,
-            r.dt,
-            r.max_speed
-        ));
-    }
-    s
-}
-
 /// Run a design and write `timeseries.csv`, `metrics.json` (and frames) into `out_dir`.
 /// A design that is refused writes nothing: generation happens before any file is created.
 pub fn evaluate(
@@ -458,7 +398,7 @@ pub fn evaluate(
     let out = run_design(design, &opts)?;
     std::fs::create_dir_all(out_dir).map_err(|e| io_err(out_dir, e))?;
     let ts = out_dir.join("timeseries.csv");
-    write_atomic(&ts, timeseries_csv(&out.samples).as_bytes()).map_err(|e| io_err(&ts, e))?;
+    crate::io::csv::write(&ts, &out.samples).map_err(|e| io_err(&ts, e))?;
     let mj = out_dir.join("metrics.json");
     let json =
         serde_json::to_string_pretty(&out.metrics).map_err(|e| EvalError::Io(e.to_string()))?;

@@ -2,12 +2,12 @@
 //! particles, mean neighbours, particle-steps and interactions per second, the time per step split
 //! by phase, and memory per particle.
 
-use crate::design::Design;
-use crate::generator::generate;
-use crate::particles::Kind;
-use crate::particles::Particles;
+use crate::tank::design::Design;
+use crate::tank::generator::generate;
+use crate::sph::particles::Kind;
+use crate::sph::particles::Particles;
 use crate::scene::{BoxSource, Role, Scene, SceneBody, SceneOutput};
-use crate::solver::{SimParams, Simulation, StepTimings};
+use crate::sph::solver::{SimParams, Simulation, StepTimings};
 use serde::Serialize;
 use std::time::Instant;
 
@@ -53,7 +53,7 @@ pub struct BenchResult {
     pub phases_per_step: StepTimings,
 }
 
-const TANK: &str = include_str!("../designs/rajagounder-no-baffle.toml");
+const TANK: &str = include_str!("../../designs/rajagounder-no-baffle.toml");
 
 fn tank_case<const D: usize>(dx: f64) -> Result<(SimParams<D>, Particles<D>), String> {
     let mut d = Design::from_toml(TANK, "rajagounder-no-baffle.toml").map_err(|e| e.to_string())?;
@@ -75,7 +75,7 @@ fn dambreak_case() -> Result<(SimParams<3>, Particles<3>), String> {
         velocity: None,
     };
     let (l, w, h) = (1.6, 0.67, 0.4);
-    let solver = crate::design::SolverOptions {
+    let solver = crate::sph::options::SolverOptions {
         h_ratio: 1.73,
         ..Default::default()
     };

@@ -2,9 +2,10 @@
 //! legacy `.vtk` files, all written with vtkio. 2D runs are written in the x-z plane (y = 0), so
 //! "up" is z in both 2D and 3D.
 
-use crate::solver::Simulation;
+use crate::io::atomic::write_atomic;
+use crate::sph::solver::Simulation;
 use std::io::Write;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use vtkio::model::{
     Attribute, Attributes, ByteOrder, DataArray, DataSet, ElementType, IOBuffer, PolyDataPiece,
     Version, VertexNumbers, Vtk,
@@ -77,11 +78,49 @@ pub fn particles_vtk<const D: usize>(
     }
 }
 
-/// Write all particles as an XML PolyData frame (`.vtp`).
+/// Write all particles as an XML PolyData frame (`.vtp`), atomically.
 pub fn write_frame<const D: usize>(sim: &Simulation<D>, path: &Path) -> std::io::Result<()> {
     let vtk = particles_vtk(sim, "sloshing-opt frame", |_| true);
-    vtk.export(path)
-        .map_err(|e| std::io::Error::other(format!("{}: {e:?}", path.display())))
+    let mut buf = Vec::new();
+    vtk.write_xml(&mut buf)
+        .map_err(|e| std::io::Error::other(format!("{}: {e:?}", path.display())))?;
+    write_atomic(path, &buf)
+}
+
+/// A time series of frames in one folder: `frame_NNNNN.vtp` files and, at the end, the `.pvd`
+/// collection ParaView opens as one time series.
+pub struct FrameSeries {
+    dir: PathBuf,
+    frames: Vec<(f64, String)>,
+}
+
+impl FrameSeries {
+    /// A series written into `dir` (created at the first frame).
+    pub fn new(dir: PathBuf) -> FrameSeries {
+        FrameSeries {
+            dir,
+            frames: Vec::new(),
+        }
+    }
+
+    /// Write the next frame; an error names the file.
+    pub fn write<const D: usize>(&mut self, sim: &Simulation<D>) -> Result<(), String> {
+        std::fs::create_dir_all(&self.dir).map_err(|e| format!("{}: {e}", self.dir.display()))?;
+        let name = format!("frame_{:05}.vtp", self.frames.len());
+        let path = self.dir.join(&name);
+        write_frame(sim, &path).map_err(|e| format!("{}: {e}", path.display()))?;
+        self.frames.push((sim.time, name));
+        Ok(())
+    }
+
+    /// Write `<name>.pvd` listing the frames written (nothing when there are none).
+    pub fn finish(&self, name: &str) -> Result<(), String> {
+        if self.frames.is_empty() {
+            return Ok(());
+        }
+        let path = self.dir.join(format!("{name}.pvd"));
+        write_pvd(&path, &self.frames).map_err(|e| format!("{}: {e}", path.display()))
+    }
 }
 
 /// Write a legacy `.vtk` file (binary, or ASCII if `ascii`).
@@ -103,17 +142,16 @@ pub fn write_legacy(mut vtk: Vtk, path: &Path, ascii: bool) -> std::io::Result<(
         }
     }
     let err = |e: vtkio::Error| std::io::Error::other(format!("{}: {e:?}", path.display()));
-    let tmp = path.with_extension("vtk.tmp");
-    if ascii {
+    let bytes = if ascii {
         let mut s = String::new();
         vtk.write_legacy_ascii(&mut s).map_err(err)?;
-        std::fs::write(&tmp, s)?;
+        s.into_bytes()
     } else {
         let mut buf = Vec::new();
         vtk.write_legacy(&mut buf).map_err(err)?;
-        std::fs::write(&tmp, buf)?;
-    }
-    std::fs::rename(&tmp, path)
+        buf
+    };
+    write_atomic(path, &bytes)
 }
 
 /// Write a ParaView `.pvd` collection of (time, file name) frames.
@@ -133,5 +171,5 @@ pub fn write_pvd(path: &Path, frames: &[(f64, String)]) -> std::io::Result<()> {
     }
     writeln!(s, "  </Collection>")?;
     writeln!(s, "</VTKFile>")?;
-    crate::io_util::write_atomic(path, &s)
+    write_atomic(path, &s)
 }

@@ -7,7 +7,7 @@
 //! splashing particle does not move the surface. The liquid is mirrored across the nearby wall
 //! and the floor, so the wall and floor do not truncate the kernel and phi is ~1 in the bulk.
 
-use crate::solver::{Plane, Simulation};
+use crate::sph::solver::{Plane, Simulation};
 use nalgebra::SVector;
 
 /// A vertical gauge line.

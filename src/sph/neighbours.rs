@@ -490,13 +490,13 @@ mod tests {
                     } else {
                         1.0
                     };
-                    stretch * rng.gen_range(-0.3..0.7)
+                    stretch * rng.random_range(-0.3..0.7)
                 })
             })
             .collect();
         // add partners at exactly radius (1 -/+ 1e-9) in random directions
         for i in 0..n / 4 {
-            let mut dir = SVector::<f64, D>::from_fn(|_, _| rng.gen_range(-1.0..1.0));
+            let mut dir = SVector::<f64, D>::from_fn(|_, _| rng.random_range(-1.0..1.0));
             dir /= dir.norm();
             let f = if i % 2 == 0 { 1.0 - 1e-9 } else { 1.0 + 1e-9 };
             let p = pos[i] + dir * radius * f;

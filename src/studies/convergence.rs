@@ -8,12 +8,13 @@
 //! every dx of a second ladder and reports Spearman's rank correlation of each coarse ranking
 //! with the finest one.
 
-use crate::design::{Design, DesignError};
-use crate::eval::{run_design, EvalError, RunOptions};
-use crate::io_util::write_atomic;
-use crate::kernel::KernelKind;
-use crate::plot::{self, Series};
-use crate::solver::DensityMethod;
+use crate::io::input::DesignError;
+use crate::tank::design::Design;
+use crate::tank::eval::{run_design, EvalError, RunOptions};
+use crate::io::atomic::write_atomic;
+use crate::sph::kernel::KernelKind;
+use crate::io::plot::{self, Series};
+use crate::sph::solver::DensityMethod;
 use std::collections::HashMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};

@@ -7,20 +7,20 @@
 //! The matrix runs in 2D on the Rajagounder tank (the search's screening dimension); every case
 //! is a design built from a shipped base design with the changes listed in its description.
 
-use crate::design::Design;
-use crate::generator::{generate, Realised};
-use crate::io_util::write_atomic;
-use crate::kernel::KernelKind;
-use crate::particles::Kind;
-use crate::solver::Simulation;
+use crate::tank::design::Design;
+use crate::tank::generator::{generate, Realised};
+use crate::io::atomic::write_atomic;
+use crate::sph::kernel::KernelKind;
+use crate::sph::particles::Kind;
+use crate::sph::solver::Simulation;
 use serde::Serialize;
 use std::fmt::Write as _;
 use std::path::Path;
 use std::time::Instant;
 
-const NO_BAFFLE: &str = include_str!("../designs/rajagounder-no-baffle.toml");
-const TALL_BAFFLE: &str = include_str!("../designs/convergence/one-tall-baffle.toml");
-const SHORT_BAFFLES: &str = include_str!("../designs/convergence/three-short-baffles.toml");
+const NO_BAFFLE: &str = include_str!("../../designs/rajagounder-no-baffle.toml");
+const TALL_BAFFLE: &str = include_str!("../../designs/convergence/one-tall-baffle.toml");
+const SHORT_BAFFLES: &str = include_str!("../../designs/convergence/three-short-baffles.toml");
 
 /// What a case is expected to do.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, serde::Deserialize)]
@@ -235,7 +235,7 @@ pub fn case_design(case: &Case, dx: f64, quick: bool) -> Result<Design, String> 
         }
         "rate-lucy" | "rate-spiky" => {
             let mut d = nb()?;
-            d.solver.density = crate::solver::DensityMethod::Rate;
+            d.solver.density = crate::sph::solver::DensityMethod::Rate;
             d.solver.kernel = if case.name == "rate-lucy" {
                 KernelKind::Lucy
             } else {
@@ -399,7 +399,7 @@ pub fn run_case(case: &Case, dx: f64, quick: bool) -> CaseResult {
     let mut t_prev = sim.time;
     let depth = 0.5 * geom.dx;
     let end = design.excitation.end_time;
-    let outcome = sim.run_until(end, |s| {
+    let outcome = crate::sph::run::run_until(&mut sim, end, |s| {
         // work of the felt acceleration, trapezoidal in time
         let pw = lateral_power(s);
         work += 0.5 * (pw + power_prev) * (s.time - t_prev);

@@ -7,10 +7,12 @@
 //! inside the box; every dimension is snapped to whole particle rows and the realised values are
 //! reported. A design that cannot be resolved at this dx is refused with the dimension and why.
 
-use crate::design::{BoundaryMethod, Design, DesignError};
-use crate::equations::Tait;
-use crate::particles::{group, Kind, Particles};
-use crate::solver::{BodyForce, Domain, Plane, Repulsion, SimParams, Wall};
+use crate::io::input::DesignError;
+use crate::sph::options::BoundaryMethod;
+use crate::tank::design::Design;
+use crate::sph::equations::Tait;
+use crate::sph::particles::{group, Kind, Particles};
+use crate::sph::solver::{BodyForce, Domain, Plane, Repulsion, SimParams, Wall};
 use nalgebra::SVector;
 use serde::{Deserialize, Serialize};
 

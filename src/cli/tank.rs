@@ -1,0 +1,141 @@
+//! `eval`, `search` and `export`: the tank commands.
+
+use super::*;
+
+pub(super) fn eval_cmd(args: &EvalArgs) -> i32 {
+    let design = match load_design(&args.design, args.dx, args.dim, args.end_time) {
+        Ok(d) => d,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return EXIT_INPUT;
+        }
+    };
+    let out_dir = args.out.clone().unwrap_or_else(|| {
+        PathBuf::from("results/runs").join(format!("{}-{}d", design.name, design.resolution.dim))
+    });
+    let opts = RunOptions {
+        vtk_every: args.vtk_every,
+        frames_dir: None,
+        capture_peak: false,
+        progress: if args.quiet {
+            Progress::Quiet
+        } else {
+            Progress::Auto
+        },
+    };
+    match eval::evaluate(&design, &out_dir, &opts) {
+        Ok(out) => {
+            let m = &out.metrics;
+            if args.json {
+                println!("{}", serde_json::to_string_pretty(m).unwrap_or_default());
+            } else if !args.quiet {
+                println!(
+                    "{}: {}D dx={} m, {} fluid + {} boundary particles, {} steps in {:.1} s ({:.0} particle-steps/s)",
+                    m.design, m.dim, m.dx, m.fluid_particles, m.boundary_particles, m.steps, m.wall_seconds, m.particle_steps_per_second
+                );
+                println!(
+                    "peak H/L = {:.4} at tau = {:.3} (rest {:.4}), integrated sloshing = {:.4}, baffle volume = {:.3e} m^3, max volume drift = {:.2e}",
+                    m.peak_h_over_l, m.peak_tau, m.rest_h_over_l, m.integrated_sloshing, m.baffle_volume_m3, m.max_volume_drift
+                );
+                println!("results in {}", out_dir.display());
+            }
+            if let Some(f) = &m.failure {
+                eprintln!("error: {f}");
+                EXIT_UNSTABLE
+            } else {
+                EXIT_OK
+            }
+        }
+        Err(e) => eval_error(e, &args.design),
+    }
+}
+
+pub(super) fn search_cmd(args: &SearchArgs) -> i32 {
+    use crate::search::{run_search, SearchError, SearchOptions};
+    let out_dir = match &args.out {
+        Some(o) => o.clone(),
+        None => {
+            // the default folder needs the name from the file; load it once for that
+            match crate::search::SearchFile::load(&args.file) {
+                Ok((s, _, _)) => PathBuf::from("results").join(format!("search-{}", s.name)),
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    return EXIT_INPUT;
+                }
+            }
+        }
+    };
+    let opts = SearchOptions {
+        out_dir: out_dir.clone(),
+        resume: args.resume,
+        quiet: args.quiet,
+    };
+    match run_search(&args.file, &opts) {
+        Ok(r) => {
+            if !args.quiet {
+                match r.best {
+                    Some(b) => {
+                        let row = &r.rows[b];
+                        println!(
+                            "best: {} (count {}, height {:.3} H, holes {}), objective {:.4}, peak H/L {:.4}, integrated sloshing {:.4}, volume {:.3e} m^3",
+                            row.design, row.vars.count, row.vars.height, row.vars.holes, row.objective, row.peak_h_over_l, row.integrated_sloshing, row.baffle_volume_m3
+                        );
+                    }
+                    None => println!("no candidate ran successfully"),
+                }
+                println!("report: {}", out_dir.join("report.md").display());
+            }
+            EXIT_OK
+        }
+        Err(SearchError::Input(e)) => {
+            eprintln!("error: {e}");
+            EXIT_INPUT
+        }
+        Err(SearchError::Io(e)) => {
+            eprintln!("error: {e}");
+            EXIT_IO
+        }
+    }
+}
+
+pub(super) fn export_cmd(args: &ExportArgs) -> i32 {
+    let design = match load_design(&args.design, args.dx, args.dim, None) {
+        Ok(d) => d,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return EXIT_INPUT;
+        }
+    };
+    let opts = RunOptions {
+        capture_peak: true,
+        ..RunOptions::default()
+    };
+    match eval::run_design(&design, &opts) {
+        Ok(out) => {
+            let Some(vtk) = out.peak_snapshot else {
+                eprintln!(
+                    "error: the run stopped before its first sample: {}",
+                    out.metrics.failure.unwrap_or_default()
+                );
+                return EXIT_UNSTABLE;
+            };
+            if let Err(e) = crate::io::vtk::write_legacy(vtk, &args.out, args.ascii) {
+                eprintln!("error: {}: {e}", args.out.display());
+                return EXIT_IO;
+            }
+            println!(
+                "{}: particles at peak H/L = {:.4} (tau = {:.3}) written to {}",
+                design.name,
+                out.metrics.peak_h_over_l,
+                out.metrics.peak_tau,
+                args.out.display()
+            );
+            if let Some(f) = out.metrics.failure {
+                eprintln!("error: {f}");
+                return EXIT_UNSTABLE;
+            }
+            EXIT_OK
+        }
+        Err(e) => eval_error(e, &args.design),
+    }
+}

@@ -1,0 +1,185 @@
+//! Running a scene: the probes and frames at every output interval through the one run loop,
+//! then `probes.csv`, the `.pvd` series and `summary.json`.
+
+use super::probes::{self, ProbeTable};
+use super::Scene;
+use crate::io::atomic::write_atomic;
+use crate::io::vtk::FrameSeries;
+use crate::sph::particles::Kind;
+use crate::sph::run::{run, Progress, RunControl, Sampling};
+use crate::sph::solver::Simulation;
+use serde::Serialize;
+use std::path::Path;
+use std::time::Instant;
+
+/// What `run` produced.
+#[derive(Clone, Debug, Serialize)]
+pub struct RunSummary {
+    /// scene name
+    pub scene: String,
+    /// dimension
+    pub dim: usize,
+    /// fluid particles
+    pub fluid_particles: usize,
+    /// other particles
+    pub boundary_particles: usize,
+    /// steps
+    pub steps: u64,
+    /// time reached (s)
+    pub end_time: f64,
+    /// wall seconds
+    pub wall_seconds: f64,
+    /// largest |volume drift|
+    pub max_volume_drift: f64,
+    /// speed of sound (m/s)
+    pub c0: f64,
+    /// ok or unstable
+    pub status: String,
+    /// diagnosis
+    pub failure: Option<String>,
+    /// reader warnings
+    pub warnings: Vec<String>,
+}
+
+/// Errors of `run`.
+#[derive(Debug, thiserror::Error)]
+pub enum SceneError {
+    /// the scene or one of its inputs is invalid (nothing was written)
+    #[error("{0}")]
+    Input(String),
+    /// writing results failed
+    #[error("{0}")]
+    Io(String),
+}
+
+/// Run a scene file into `out_dir`.
+pub fn run_scene(path: &Path, out_dir: &Path, quiet: bool) -> Result<RunSummary, SceneError> {
+    let scene = Scene::from_file(path).map_err(|e| SceneError::Input(e.to_string()))?;
+    let dir = path.parent().unwrap_or(Path::new("."));
+    run_loaded(&scene, &path.display().to_string(), dir, out_dir, quiet)
+}
+
+/// Run a scene already read (and possibly modified, e.g. its solver options) from `file`, whose
+/// relative paths resolve against `dir`.
+pub fn run_loaded(
+    scene: &Scene,
+    file: &str,
+    dir: &Path,
+    out_dir: &Path,
+    quiet: bool,
+) -> Result<RunSummary, SceneError> {
+    match scene.dim {
+        2 => run_dim::<2>(scene, file, dir, out_dir, quiet),
+        _ => run_dim::<3>(scene, file, dir, out_dir, quiet),
+    }
+}
+
+/// The run of a prepared scene: the time reached, the largest volume drift and the failure.
+struct Outcome {
+    steps: u64,
+    time: f64,
+    max_drift: f64,
+    failure: Option<String>,
+}
+
+fn simulate<const D: usize>(
+    scene: &Scene,
+    sim: &mut Simulation<D>,
+    table: &mut ProbeTable<D>,
+    frames: &mut FrameSeries,
+    quiet: bool,
+) -> Result<Outcome, SceneError> {
+    let v0 = sim.fluid_volume();
+    let mut max_drift: f64 = 0.0;
+    let ctl = RunControl {
+        label: &scene.name,
+        end_time: scene.end_time,
+        sampling: Sampling::Interval(scene.output.interval),
+        frame_every: (scene.output.vtk_every > 0).then_some(scene.output.vtk_every),
+        progress: if quiet { Progress::Quiet } else { Progress::Auto },
+    };
+    let failure = run(sim, &ctl, |sim, info| {
+        max_drift = max_drift.max(((sim.fluid_volume() - v0) / v0).abs());
+        table.sample(sim);
+        if info.frame {
+            frames.write(sim).map_err(SceneError::Io)?;
+        }
+        Ok(())
+    })?;
+    Ok(Outcome {
+        steps: sim.steps,
+        time: sim.time,
+        max_drift,
+        failure: failure.map(|e| e.to_string()),
+    })
+}
+
+fn run_dim<const D: usize>(
+    scene: &Scene,
+    file: &str,
+    dir: &Path,
+    out_dir: &Path,
+    quiet: bool,
+) -> Result<RunSummary, SceneError> {
+    let prep = scene
+        .prepare::<D>(dir)
+        .map_err(|e| SceneError::Input(e.in_file(file).to_string()))?;
+    let mut table = ProbeTable::new(probes::build::<D>(scene, file)?);
+    let warnings = prep.warnings.clone();
+    if !quiet {
+        for w in &warnings {
+            eprintln!("warning: {w}");
+        }
+    }
+    let n_fluid = prep.particles.count(Kind::Fluid);
+    let n_other = prep.particles.len() - n_fluid;
+    let c0 = prep.params.eos.c0;
+    std::fs::create_dir_all(out_dir)
+        .map_err(|e| SceneError::Io(format!("{}: {e}", out_dir.display())))?;
+    let started = Instant::now();
+    let mut frames = FrameSeries::new(out_dir.join("frames"));
+    let outcome = match Simulation::new(prep.params, prep.particles) {
+        Err(e) => Outcome {
+            steps: 0,
+            time: 0.0,
+            max_drift: 0.0,
+            failure: Some(e.to_string()),
+        },
+        Ok(mut sim) => simulate(scene, &mut sim, &mut table, &mut frames, quiet)?,
+    };
+    if !table.is_empty() {
+        let p = out_dir.join("probes.csv");
+        table
+            .table()
+            .write(&p)
+            .map_err(|e| SceneError::Io(format!("{}: {e}", p.display())))?;
+    }
+    frames.finish(&scene.name).map_err(SceneError::Io)?;
+    let summary = RunSummary {
+        scene: scene.name.clone(),
+        dim: D,
+        fluid_particles: n_fluid,
+        boundary_particles: n_other,
+        steps: outcome.steps,
+        end_time: outcome.time,
+        wall_seconds: started.elapsed().as_secs_f64(),
+        max_volume_drift: outcome.max_drift,
+        c0,
+        status: if outcome.failure.is_some() {
+            "unstable".into()
+        } else {
+            "ok".into()
+        },
+        failure: outcome.failure,
+        warnings,
+    };
+    let p = out_dir.join("summary.json");
+    write_atomic(
+        &p,
+        serde_json::to_string_pretty(&summary)
+            .unwrap_or_default()
+            .as_bytes(),
+    )
+    .map_err(|e| SceneError::Io(format!("{}: {e}", p.display())))?;
+    Ok(summary)
+}

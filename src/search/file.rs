@@ -1,0 +1,318 @@
+//! Search files (TOML): the design space, the method and budget, the objective, the screening
+//! and verification resolutions. Documented key by key in `docs/search-format.md`.
+
+use crate::io::input::DesignError;
+use super::evaluator::realised;
+use crate::tank::design::Design;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// A variable's range: a fixed value or `[min, max]`.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(untagged)]
+pub enum Range {
+    /// fixed value
+    Fixed(f64),
+    /// inclusive interval
+    Span([f64; 2]),
+}
+
+impl Range {
+    pub(super) fn bounds(&self) -> (f64, f64) {
+        match *self {
+            Range::Fixed(v) => (v, v),
+            Range::Span([a, b]) => (a, b),
+        }
+    }
+    pub(super) fn is_free(&self) -> bool {
+        let (a, b) = self.bounds();
+        b > a
+    }
+}
+
+/// Search method.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum Method {
+    /// argmin ParticleSwarm, integers rounded (default)
+    #[default]
+    ParticleSwarm,
+    /// argmin NelderMead inside an enumeration of the integer variables
+    NelderMead,
+}
+
+/// The search space.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Space {
+    /// baffle count (integer range; 0 allowed)
+    pub count: Range,
+    /// baffle height as a fraction of the tank height
+    pub height: Range,
+    /// holes per baffle (integer range; 0 allowed)
+    pub holes: Range,
+    /// hole length along y (m)
+    pub hole_length: Range,
+    /// hole height along z (m)
+    pub hole_height: Range,
+    /// hole centre height above the floor (m)
+    pub hole_centre_height: Range,
+    /// baffle thickness (m), fixed
+    pub thickness: f64,
+}
+
+/// The scalarisation.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct Objective {
+    /// weight of the peak H/L excess relative to the no-baffle tank; default 1
+    pub peak_weight: f64,
+    /// weight of the integrated sloshing relative to the no-baffle tank; default 1
+    pub sloshing_weight: f64,
+    /// weight of the baffle volume relative to one solid full-height baffle; default 0
+    pub volume_weight: f64,
+    /// candidates with more baffle volume (m^3) are refused before running; default none
+    pub volume_cap: Option<f64>,
+    /// alternatively: cap the volume at that of this design (path relative to the search file)
+    /// realised at the screening resolution; default none
+    pub volume_cap_design: Option<PathBuf>,
+    /// objective of refused and failed candidates; default 10
+    pub penalty: f64,
+}
+
+impl Default for Objective {
+    fn default() -> Self {
+        Objective {
+            peak_weight: 1.0,
+            sloshing_weight: 1.0,
+            volume_weight: 0.0,
+            volume_cap: None,
+            volume_cap_design: None,
+            penalty: 10.0,
+        }
+    }
+}
+
+/// A resolution.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Res {
+    /// particle spacing (m)
+    pub dx: f64,
+    /// 2 or 3
+    pub dim: usize,
+}
+
+/// A search file.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct SearchFile {
+    /// name (default: file stem); results go to results/search-<name>/
+    #[serde(default)]
+    pub name: String,
+    /// the base design (tank, fill, excitation, solver), relative to this file
+    pub base: PathBuf,
+    /// designs shown beside the best in the report and verified with it, relative to this file
+    #[serde(default)]
+    pub compare: Vec<PathBuf>,
+    /// particle-swarm (default) or nelder-mead
+    #[serde(default)]
+    pub method: Method,
+    /// number of candidate simulations (refused candidates and cache hits do not count)
+    pub budget: usize,
+    /// random seed of the swarm
+    #[serde(default = "default_seed")]
+    pub seed: u64,
+    /// swarm size; default 6
+    #[serde(default = "default_swarm")]
+    pub swarm_size: usize,
+    /// how many of the best candidates are re-run at the verification resolution; default 3
+    #[serde(default = "default_top")]
+    pub verify_top: usize,
+    /// particle swarm: start the first swarm from the comparison designs that lie in the space
+    /// (the rest random); default false
+    #[serde(default)]
+    pub warm_start: bool,
+    /// the search space
+    pub space: Space,
+    /// the objective
+    #[serde(default)]
+    pub objective: Objective,
+    /// resolution of the screening runs
+    pub screening: Res,
+    /// resolution of the verification runs
+    pub verification: Res,
+}
+
+fn default_seed() -> u64 {
+    1
+}
+fn default_swarm() -> usize {
+    6
+}
+fn default_top() -> usize {
+    3
+}
+
+fn err(key: &str, msg: String) -> DesignError {
+    DesignError::key(key, msg)
+}
+
+impl SearchFile {
+    /// Read, parse and check a search file, and load its base and comparison designs.
+    pub fn load(path: &Path) -> Result<(SearchFile, Design, Vec<Design>), DesignError> {
+        let (mut s, base, compare) = Self::load_files(path)?;
+        if let Some(p) = s.objective.volume_cap_design.clone() {
+            let file = path.display().to_string();
+            if s.objective.volume_cap.is_some() {
+                return Err(err(
+                    "objective.volume_cap_design",
+                    "give volume_cap or volume_cap_design, not both".into(),
+                )
+                .in_file(&file));
+            }
+            let dir = path.parent().unwrap_or(Path::new("."));
+            let mut d = Design::from_file(&dir.join(&p))?;
+            d.resolution.dx = s.screening.dx;
+            d.resolution.dim = s.screening.dim;
+            let g = realised(&d).map_err(|e| {
+                err(
+                    "objective.volume_cap_design",
+                    format!(
+                        "{} cannot be realised at the screening resolution: {}",
+                        p.display(),
+                        e.message
+                    ),
+                )
+                .in_file(&file)
+            })?;
+            s.objective.volume_cap = Some(g.baffle_volume_m3 * (1.0 + 1e-9));
+        }
+        Ok((s, base, compare))
+    }
+
+    fn load_files(path: &Path) -> Result<(SearchFile, Design, Vec<Design>), DesignError> {
+        let file = path.display().to_string();
+        let mut s: SearchFile = crate::io::input::read_toml(path, "search")?;
+        if s.name.is_empty() {
+            s.name = crate::io::input::stem_or(path, "search");
+        }
+        let dir = path.parent().unwrap_or(Path::new("."));
+        let base = Design::from_file(&dir.join(&s.base))?;
+        let mut compare = Vec::new();
+        for c in &s.compare {
+            compare.push(Design::from_file(&dir.join(c))?);
+        }
+        s.validate(&base).map_err(|e| e.in_file(&file))?;
+        Ok((s, base, compare))
+    }
+
+    /// Check the ranges before any evaluation.
+    pub fn validate(&self, base: &Design) -> Result<(), DesignError> {
+        let sp = &self.space;
+        let h = base.tank.height;
+        for (key, r) in [
+            ("space.count", sp.count),
+            ("space.height", sp.height),
+            ("space.holes", sp.holes),
+            ("space.hole_length", sp.hole_length),
+            ("space.hole_height", sp.hole_height),
+            ("space.hole_centre_height", sp.hole_centre_height),
+        ] {
+            let (a, b) = r.bounds();
+            if !(a.is_finite() && b.is_finite()) || a < 0.0 {
+                return Err(err(
+                    key,
+                    format!("{r:?} is not allowed: values must be finite and >= 0"),
+                ));
+            }
+            if a > b {
+                return Err(err(key, format!("[{a}, {b}] is not allowed: min > max")));
+            }
+        }
+        for (key, r) in [("space.count", sp.count), ("space.holes", sp.holes)] {
+            let (a, b) = r.bounds();
+            if a.fract() != 0.0 || b.fract() != 0.0 {
+                return Err(err(
+                    key,
+                    format!("{r:?} is not allowed: an integer range is needed"),
+                ));
+            }
+        }
+        let (_, hmax) = sp.height.bounds();
+        if hmax > 1.0 || sp.height.bounds().0 <= 0.0 {
+            return Err(err(
+                "space.height",
+                format!(
+                    "{:?} is not allowed: a fraction of the tank height in (0, 1]",
+                    sp.height
+                ),
+            ));
+        }
+        let (hh_min, _) = sp.hole_height.bounds();
+        if sp.holes.bounds().1 > 0.0 && hh_min > hmax * h {
+            return Err(err(
+                "space.hole_height",
+                format!("the smallest hole ({hh_min} m) is taller than the tallest baffle ({} m): no candidate with holes is possible", hmax * h),
+            ));
+        }
+        let (hl_min, _) = sp.hole_length.bounds();
+        if sp.holes.bounds().1 > 0.0 && sp.holes.bounds().0.max(1.0) * hl_min > base.tank.width {
+            return Err(err(
+                "space.hole_length",
+                format!(
+                    "{} holes of at least {hl_min} m do not fit the tank width {} m",
+                    sp.holes.bounds().0.max(1.0),
+                    base.tank.width
+                ),
+            ));
+        }
+        if !(sp.thickness.is_finite() && sp.thickness > 0.0) {
+            return Err(err(
+                "space.thickness",
+                format!("{} is not allowed: a positive thickness (m)", sp.thickness),
+            ));
+        }
+        if self.budget == 0 {
+            return Err(err(
+                "budget",
+                "0 is not allowed: at least one candidate".into(),
+            ));
+        }
+        for (key, r) in [
+            ("screening", self.screening),
+            ("verification", self.verification),
+        ] {
+            if !(r.dx > 0.0 && r.dx.is_finite()) {
+                return Err(err(
+                    &format!("{key}.dx"),
+                    format!("{} is not allowed: a positive spacing (m)", r.dx),
+                ));
+            }
+            if r.dim != 2 && r.dim != 3 {
+                return Err(err(
+                    &format!("{key}.dim"),
+                    format!("{} is not allowed: 2 or 3", r.dim),
+                ));
+            }
+        }
+        if self.swarm_size < 2 {
+            return Err(err(
+                "swarm_size",
+                format!("{} is not allowed: at least 2", self.swarm_size),
+            ));
+        }
+        let o = &self.objective;
+        for (key, v) in [
+            ("objective.peak_weight", o.peak_weight),
+            ("objective.sloshing_weight", o.sloshing_weight),
+            ("objective.volume_weight", o.volume_weight),
+            ("objective.penalty", o.penalty),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(err(key, format!("{v} is not allowed: a number >= 0")));
+            }
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,285 @@
+//! Baffle design search (`sloshing-opt search`): argmin's derivative-free solvers over a
+//! documented search space, with a cache keyed by the realised (snapped) geometry, atomic
+//! append-and-resume of `evaluations.csv`, a Pareto front, verification of the top candidates at
+//! a finer resolution, and a report. The search-file format is documented in
+//! `docs/search-format.md`.
+//!
+//! Objective (the scalarisation, chosen by weights in the file):
+//! J = w_peak (peak - rest)/(peak0 - rest0) + w_sloshing S/S0 + w_volume V/V1,
+//! where peak, rest are H/L at the peak and at rest, S the integrated sloshing, index 0 the
+//! no-baffle tank at the same resolution (so the no-baffle tank scores w_peak + w_sloshing), V the
+//! baffle volume and V1 = thickness x H x W the volume of one solid full-height baffle. A
+//! `volume_cap` refuses heavier candidates before they are run. Refused and failed candidates
+//! score `penalty`.
+//!
+//! Integer variables: `particle-swarm` relaxes baffle count and holes per baffle to reals and
+//! rounds them at evaluation; `nelder-mead` enumerates every (count, holes) pair in the ranges
+//! and runs a Nelder-Mead search over the continuous variables inside each, with the budget split
+//! evenly.
+
+mod evaluator;
+pub mod file;
+mod problem;
+mod report;
+pub mod rows;
+
+pub use evaluator::{candidate_design, Evaluator};
+pub use file::{Method, Objective, Range, Res, SearchFile, Space};
+pub use rows::{pareto_front, read_rows, Row, Vars};
+
+use crate::io::atomic::write_atomic;
+use crate::io::input::DesignError;
+use evaluator::EvalStop;
+use crate::tank::design::Design;
+use std::cell::RefCell;
+use std::path::{Path, PathBuf};
+
+/// Options of `search`.
+#[derive(Clone, Debug, Default)]
+pub struct SearchOptions {
+    /// output folder
+    pub out_dir: PathBuf,
+    /// continue from evaluations.csv
+    pub resume: bool,
+    /// no progress output
+    pub quiet: bool,
+}
+
+/// What a search produced.
+#[derive(Clone, Debug)]
+pub struct SearchResult {
+    /// every row of evaluations.csv
+    pub rows: Vec<Row>,
+    /// index of the best candidate (screening)
+    pub best: Option<usize>,
+    /// whether the verification kept the order of the top candidates
+    pub order_held: Option<bool>,
+}
+
+/// The rows of an earlier run of this search (with `--resume`), or none.
+fn previous_rows(out: &Path, resume: bool) -> Result<Vec<Row>, SearchError> {
+    let csv = out.join("evaluations.csv");
+    if resume && csv.exists() {
+        return read_rows(&csv).map_err(SearchError::Io);
+    }
+    if csv.exists() {
+        return Err(SearchError::Io(format!(
+            "{} already exists: pass --resume to continue that search, or choose another --out",
+            csv.display()
+        )));
+    }
+    Ok(Vec::new())
+}
+
+fn stop(e: EvalStop) -> SearchError {
+    match e {
+        EvalStop::Budget => SearchError::Io("budget exhausted by references".into()),
+        EvalStop::Error(s) => SearchError::Io(s),
+    }
+}
+
+/// A design at a resolution, under the base design's excitation.
+fn at_resolution(d: &Design, base: &Design, res: Res) -> Design {
+    let mut d = d.clone();
+    d.resolution.dx = res.dx;
+    d.resolution.dim = res.dim;
+    d.excitation = base.excitation.clone();
+    d
+}
+
+/// The rows of the references at the screening resolution.
+struct References {
+    /// the no-baffle tank (it normalises the objective)
+    no_baffle: usize,
+    /// the comparison designs, in the file's order
+    compare: Vec<usize>,
+}
+
+/// The no-baffle tank first (its peak rise and sloshing normalise the objective), then the
+/// comparison designs, at the screening resolution.
+fn screening_references(
+    ev: &mut Evaluator,
+    nobaffle: &Design,
+    compare: &[Design],
+    base: &Design,
+) -> Result<References, SearchError> {
+    let (i0, _) = ev.eval(nobaffle.clone(), "reference", false).map_err(stop)?;
+    let r = ev.rows[i0].clone();
+    if r.status != "ok" {
+        return Err(SearchError::Io(format!(
+            "the no-baffle reference did not run: {}",
+            r.message
+        )));
+    }
+    let p0 = (r.peak_h_over_l - r.rest_h_over_l).max(1e-12);
+    let s0 = r.integrated_sloshing.max(1e-12);
+    ev.reference = Some((p0, s0));
+    ev.rows[i0].objective =
+        ev.objective(r.peak_h_over_l, r.rest_h_over_l, r.integrated_sloshing, 0.0);
+    let mut rows = Vec::new();
+    for c in compare {
+        let d = at_resolution(c, base, ev.search.screening);
+        rows.push(ev.eval(d, "reference", false).map_err(stop)?.0);
+    }
+    // objectives of rows loaded on resume are recomputed consistently (same numbers)
+    ev.recompute_objectives(|r| r.role != "verification");
+    Ok(References {
+        no_baffle: i0,
+        compare: rows,
+    })
+}
+
+/// What the verification at the finer resolution found.
+struct Verification {
+    /// (screening row, verification row) of the top candidates, best first
+    verified: Vec<(usize, usize)>,
+    /// (screening row, verification row) of the comparison designs
+    compare: Vec<(usize, usize)>,
+    /// all particles of the best candidate at its peak
+    best_vtk: Option<vtkio::Vtk>,
+    /// whether the verification kept the screening order of the top candidates
+    order_held: Option<bool>,
+}
+
+/// Verify the top candidates, the no-baffle tank and the comparison designs at the
+/// verification resolution (objectives against the verification no-baffle tank).
+fn verify(
+    ev: &mut Evaluator,
+    ranked: &[usize],
+    nobaffle: &Design,
+    compare: &[Design],
+    refs: &References,
+) -> Result<Verification, SearchError> {
+    let (search, base) = (ev.search, ev.base);
+    let vres = search.verification;
+    let mut nb_v = nobaffle.clone();
+    nb_v.resolution.dx = vres.dx;
+    nb_v.resolution.dim = vres.dim;
+    let screening_ref = ev.reference;
+    ev.reference = None; // its objective is computed once the verification reference is known
+    let (iv0, _) = ev.eval(nb_v, "verification", false).map_err(stop)?;
+    let r = &ev.rows[iv0];
+    ev.reference = Some((
+        (r.peak_h_over_l - r.rest_h_over_l).max(1e-12),
+        r.integrated_sloshing.max(1e-12),
+    ));
+    let mut verified = Vec::new();
+    let mut best_vtk = None;
+    for (rank, &i) in ranked.iter().take(search.verify_top).enumerate() {
+        let vars = ev.rows[i].vars;
+        let name = format!("verify-{}", ev.rows[i].design);
+        let d = candidate_design(base, &search.space, &vars, vres, &name);
+        let (iv, out) = ev.eval(d, "verification", rank == 0).map_err(stop)?;
+        if rank == 0 {
+            best_vtk = out.and_then(|o| o.peak_snapshot);
+        }
+        verified.push((i, iv));
+    }
+    let mut compare_verified = Vec::new();
+    for (k, c) in compare.iter().enumerate() {
+        let (iv, _) = ev
+            .eval(at_resolution(c, base, vres), "verification", false)
+            .map_err(stop)?;
+        compare_verified.push((refs.compare[k], iv));
+    }
+    ev.recompute_objectives(|r| r.role == "verification");
+    ev.reference = screening_ref;
+    ev.write_csv().map_err(SearchError::Io)?;
+    let order_held = (verified.len() >= 2).then(|| {
+        let vobj: Vec<f64> = verified.iter().map(|&(_, iv)| ev.rows[iv].objective).collect();
+        vobj.windows(2).all(|w| w[0] <= w[1])
+    });
+    Ok(Verification {
+        verified,
+        compare: compare_verified,
+        best_vtk,
+        order_held,
+    })
+}
+
+/// `best.toml` (the best screening candidate at the verification resolution) and `best.vtk`.
+fn write_best(
+    out: &Path,
+    search: &SearchFile,
+    base: &Design,
+    row: &Row,
+    best_vtk: Option<vtkio::Vtk>,
+) -> Result<(), SearchError> {
+    let (sres, vres) = (search.screening, search.verification);
+    let name = format!("{}-best", search.name);
+    let mut d = candidate_design(base, &search.space, &row.vars, vres, &name);
+    d.description = format!(
+        "best design of search {} (screening objective {:.4} at dx = {} m, {}D); resolution set to the verification dx",
+        search.name, row.objective, sres.dx, sres.dim
+    );
+    let text = toml::to_string(&d).map_err(|e| SearchError::Io(e.to_string()))?;
+    let p = out.join("best.toml");
+    write_atomic(&p, text.as_bytes())
+        .map_err(|e| SearchError::Io(format!("{}: {e}", p.display())))?;
+    if let Some(v) = best_vtk {
+        crate::io::vtk::write_legacy(v, &out.join("best.vtk"), false)
+            .map_err(|e| SearchError::Io(e.to_string()))?;
+    }
+    Ok(())
+}
+
+/// Run a search. Writes evaluations.csv (after every evaluation), pareto.csv, best.toml,
+/// best.vtk, report.md and its SVG figures into `opts.out_dir`.
+pub fn run_search(path: &Path, opts: &SearchOptions) -> Result<SearchResult, SearchError> {
+    let (search, base, compare) = SearchFile::load(path)?;
+    let out = &opts.out_dir;
+    let previous = previous_rows(out, opts.resume)?;
+    std::fs::create_dir_all(out).map_err(|e| SearchError::Io(format!("{}: {e}", out.display())))?;
+    let mut ev = Evaluator::new(&search, &base, out, previous, opts.quiet);
+    let mut nobaffle = base.clone();
+    nobaffle.baffles = Default::default();
+    nobaffle.name = format!("{}-no-baffle", base.name);
+    nobaffle.resolution.dx = search.screening.dx;
+    nobaffle.resolution.dim = search.screening.dim;
+    let refs = screening_references(&mut ev, &nobaffle, &compare, &base)?;
+    let ev = RefCell::new(ev);
+    problem::optimise(&ev, &compare).map_err(SearchError::Io)?;
+    let mut ev = ev.into_inner();
+    if let Some(b) = &ev.bar {
+        b.finish_and_clear();
+    }
+    let mut ranked: Vec<usize> = (0..ev.rows.len())
+        .filter(|&i| ev.rows[i].role == "candidate" && ev.rows[i].status == "ok")
+        .collect();
+    ranked.sort_by(|&a, &b| ev.rows[a].objective.total_cmp(&ev.rows[b].objective));
+    let best = ranked.first().copied();
+    let v = verify(&mut ev, &ranked, &nobaffle, &compare, &refs)?;
+    let pareto = pareto_front(&ev.rows);
+    rows::write_pareto(out, &ev.rows, &pareto).map_err(SearchError::Io)?;
+    if let Some(b) = best {
+        write_best(out, &search, &base, &ev.rows[b], v.best_vtk)?;
+    }
+    let ctx = report::ReportInput {
+        rows: &ev.rows,
+        reference: refs.no_baffle,
+        compare_rows: &refs.compare,
+        best,
+        ranked: &ranked,
+        verified: &v.verified,
+        compare_verified: &v.compare,
+        order_held: v.order_held,
+        pareto: &pareto,
+    };
+    report::write_report(out, &search, &ctx).map_err(SearchError::Io)?;
+    Ok(SearchResult {
+        rows: ev.rows,
+        best,
+        order_held: v.order_held,
+    })
+}
+
+/// Errors of a search.
+#[derive(Debug, thiserror::Error)]
+pub enum SearchError {
+    /// bad search file or design
+    #[error(transparent)]
+    Input(#[from] DesignError),
+    /// a run or a file failed
+    #[error("{0}")]
+    Io(String),
+}

@@ -1,0 +1,270 @@
+//! `evaluations.csv` and `pareto.csv`: one row per evaluation, written and read with the `csv`
+//! crate (numbers as Rust's shortest round-trip text), and the Pareto front of the rows.
+
+use crate::io::csv::{display, display_opt};
+use crate::tank::eval::Sample;
+use crate::tank::generator::Realised;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// The design variables of a candidate (integers already rounded).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Vars {
+    /// baffle count
+    pub count: usize,
+    /// height fraction
+    pub height: f64,
+    /// holes per baffle
+    pub holes: usize,
+    /// hole length (m)
+    pub hole_length: f64,
+    /// hole height (m)
+    pub hole_height: f64,
+    /// hole centre height (m)
+    pub hole_centre_height: f64,
+}
+
+/// One row of evaluations.csv.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Row {
+    /// reference, candidate or verification
+    pub role: String,
+    /// design name
+    pub design: String,
+    /// variables
+    pub vars: Vars,
+    /// realised geometry (None when refused)
+    pub geometry: Option<Realised>,
+    /// baffle volume (m^3)
+    pub baffle_volume_m3: f64,
+    /// peak H/L
+    pub peak_h_over_l: f64,
+    /// tau of the peak
+    pub peak_tau: f64,
+    /// H/L at rest
+    pub rest_h_over_l: f64,
+    /// integrated sloshing
+    pub integrated_sloshing: f64,
+    /// objective
+    pub objective: f64,
+    /// ok, refused or failed
+    pub status: String,
+    /// refusal or failure message
+    pub message: String,
+    /// resolution
+    pub dx: f64,
+    /// dimension
+    pub dim: usize,
+    /// wall seconds of the run
+    pub wall_seconds: f64,
+    /// cache key (realised geometry + resolution)
+    pub key: String,
+}
+
+/// The columns of evaluations.csv, in order.
+#[derive(Serialize, Deserialize, Default)]
+struct CsvRow {
+    index: usize,
+    role: String,
+    design: String,
+    count: usize,
+    #[serde(serialize_with = "display")]
+    height_fraction: f64,
+    holes: usize,
+    #[serde(serialize_with = "display")]
+    hole_length: f64,
+    #[serde(serialize_with = "display")]
+    hole_height: f64,
+    #[serde(serialize_with = "display")]
+    hole_centre_height: f64,
+    realised_count: Option<usize>,
+    #[serde(serialize_with = "display_opt")]
+    realised_height: Option<f64>,
+    #[serde(serialize_with = "display_opt")]
+    realised_thickness: Option<f64>,
+    #[serde(serialize_with = "display_opt")]
+    realised_hole_length: Option<f64>,
+    #[serde(serialize_with = "display_opt")]
+    realised_hole_height: Option<f64>,
+    #[serde(serialize_with = "display_opt")]
+    realised_hole_centre_height: Option<f64>,
+    #[serde(serialize_with = "display")]
+    baffle_volume_m3: f64,
+    #[serde(serialize_with = "display")]
+    peak_h_over_l: f64,
+    #[serde(serialize_with = "display")]
+    peak_tau: f64,
+    #[serde(serialize_with = "display")]
+    rest_h_over_l: f64,
+    #[serde(serialize_with = "display")]
+    integrated_sloshing: f64,
+    #[serde(serialize_with = "display")]
+    objective: f64,
+    status: String,
+    message: String,
+    #[serde(serialize_with = "display")]
+    dx: f64,
+    dim: usize,
+    #[serde(serialize_with = "display")]
+    wall_seconds: f64,
+    key: String,
+    /// the realised geometry as JSON (empty when refused)
+    geometry: String,
+}
+
+impl Row {
+    fn to_csv(&self, index: usize) -> CsvRow {
+        let g = self.geometry.as_ref();
+        let v = &self.vars;
+        CsvRow {
+            index,
+            role: self.role.clone(),
+            design: self.design.clone(),
+            count: v.count,
+            height_fraction: v.height,
+            holes: v.holes,
+            hole_length: v.hole_length,
+            hole_height: v.hole_height,
+            hole_centre_height: v.hole_centre_height,
+            realised_count: g.map(|g| g.baffle_x.len()),
+            realised_height: g.map(|g| g.baffle_height),
+            realised_thickness: g.map(|g| g.baffle_thickness),
+            realised_hole_length: g.map(|g| g.hole_length),
+            realised_hole_height: g.map(|g| g.hole_height),
+            realised_hole_centre_height: g.map(|g| g.hole_centre_height),
+            baffle_volume_m3: self.baffle_volume_m3,
+            peak_h_over_l: self.peak_h_over_l,
+            peak_tau: self.peak_tau,
+            rest_h_over_l: self.rest_h_over_l,
+            integrated_sloshing: self.integrated_sloshing,
+            objective: self.objective,
+            status: self.status.clone(),
+            message: self.message.clone(),
+            dx: self.dx,
+            dim: self.dim,
+            wall_seconds: self.wall_seconds,
+            key: self.key.clone(),
+            geometry: g
+                .and_then(|g| serde_json::to_string(g).ok())
+                .unwrap_or_default(),
+        }
+    }
+
+    fn from_csv(c: CsvRow) -> Row {
+        Row {
+            role: c.role,
+            design: c.design,
+            vars: Vars {
+                count: c.count,
+                height: c.height_fraction,
+                holes: c.holes,
+                hole_length: c.hole_length,
+                hole_height: c.hole_height,
+                hole_centre_height: c.hole_centre_height,
+            },
+            geometry: serde_json::from_str(&c.geometry).ok(),
+            baffle_volume_m3: c.baffle_volume_m3,
+            peak_h_over_l: c.peak_h_over_l,
+            peak_tau: c.peak_tau,
+            rest_h_over_l: c.rest_h_over_l,
+            integrated_sloshing: c.integrated_sloshing,
+            objective: c.objective,
+            status: c.status,
+            message: c.message,
+            dx: c.dx,
+            dim: c.dim,
+            wall_seconds: c.wall_seconds,
+            key: c.key,
+        }
+    }
+}
+
+/// Write the rows `pick` (indices into `rows`) to `path` atomically.
+pub fn write_rows(path: &Path, rows: &[Row], pick: impl Iterator<Item = usize>) -> Result<(), String> {
+    let csv: Vec<CsvRow> = pick.map(|i| rows[i].to_csv(i)).collect();
+    crate::io::csv::write(path, &csv).map_err(|e| format!("{}: {e}", path.display()))
+}
+
+/// Read the rows of an evaluations.csv (for --resume); an error names the file and line.
+pub fn read_rows(path: &Path) -> Result<Vec<Row>, String> {
+    let rows: Vec<CsvRow> = crate::io::csv::read(path)?;
+    Ok(rows.into_iter().map(Row::from_csv).collect())
+}
+
+/// Indices of the non-dominated screening rows (candidates and references, status ok) in
+/// (integrated sloshing, peak H/L, baffle volume), all minimised.
+pub fn pareto_front(rows: &[Row]) -> Vec<usize> {
+    let pts: Vec<usize> = (0..rows.len())
+        .filter(|&i| rows[i].status == "ok" && rows[i].role != "verification")
+        .collect();
+    let f = |i: usize| {
+        [
+            rows[i].integrated_sloshing,
+            rows[i].peak_h_over_l,
+            rows[i].baffle_volume_m3,
+        ]
+    };
+    pts.iter()
+        .copied()
+        .filter(|&i| {
+            !pts.iter().any(|&j| {
+                let (a, b) = (f(j), f(i));
+                j != i
+                    && a.iter().zip(&b).all(|(x, y)| x <= y)
+                    && a.iter().zip(&b).any(|(x, y)| x < y)
+            })
+        })
+        .collect()
+}
+
+/// Write the Pareto rows to `out/pareto.csv`.
+pub fn write_pareto(out: &Path, rows: &[Row], pareto: &[usize]) -> Result<(), String> {
+    write_rows(&out.join("pareto.csv"), rows, pareto.iter().copied())
+}
+
+/// The time series of evaluation `idx` (`runs/NNNN.csv`); empty when it is missing.
+pub fn load_series(out: &Path, idx: usize) -> Vec<Sample> {
+    let p = out.join("runs").join(format!("{idx:04}.csv"));
+    crate::io::csv::read(&p).unwrap_or_default()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pareto_keeps_non_dominated_rows() {
+        let mk = |s: f64, p: f64, v: f64| Row {
+            role: "candidate".into(),
+            design: "x".into(),
+            vars: Vars {
+                count: 1,
+                height: 0.5,
+                holes: 0,
+                hole_length: 0.0,
+                hole_height: 0.0,
+                hole_centre_height: 0.0,
+            },
+            geometry: None,
+            baffle_volume_m3: v,
+            peak_h_over_l: p,
+            peak_tau: 0.0,
+            rest_h_over_l: 0.1,
+            integrated_sloshing: s,
+            objective: 0.0,
+            status: "ok".into(),
+            message: String::new(),
+            dx: 0.005,
+            dim: 2,
+            wall_seconds: 0.0,
+            key: String::new(),
+        };
+        let rows = vec![
+            mk(1.0, 0.2, 0.0),
+            mk(0.5, 0.15, 1.0),
+            mk(0.6, 0.16, 1.5),
+            mk(0.4, 0.3, 2.0),
+        ];
+        assert_eq!(pareto_front(&rows), vec![0, 1, 3]);
+    }
+}

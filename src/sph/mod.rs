@@ -1,0 +1,10 @@
+//! The SPH solver: kernels, the equations, particle storage, the neighbour search, the time
+//! integrator and the run loop. Nothing here reads or writes files.
+
+pub mod equations;
+pub mod kernel;
+pub mod neighbours;
+pub mod options;
+pub mod particles;
+pub mod solver;
+pub mod run;

@@ -1,0 +1,128 @@
+//! Solver options as written in design and scene files (`[solver]`), and their resolution
+//! into the integrator's [`SimParams`](crate::sph::solver::SimParams).
+
+use crate::sph::kernel::KernelKind;
+use crate::sph::solver::{BodyForce, DensityMethod, Domain, Repulsion, SimParams};
+use serde::{Deserialize, Serialize};
+
+/// How tank walls and baffles are modelled.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum BoundaryMethod {
+    /// fixed boundary particles, as many layers as the kernel support needs (default)
+    #[default]
+    FixedParticles,
+    /// Monaghan (1994) repulsive particles, one layer
+    Repulsive,
+    /// tank walls as reflective planes with damping; baffles stay fixed particles
+    Reflective,
+}
+
+/// Solver options. All have defaults.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct SolverOptions {
+    /// kernel: cubic-spline (default), wendland-c2, poly6, spiky, lucy, gaussian
+    pub kernel: KernelKind,
+    /// smoothing length over particle spacing h/dx; default 1.2
+    pub h_ratio: f64,
+    /// density approach: rate (default) or summation
+    pub density: DensityMethod,
+    /// Shepard normalisation of the summation density by sum (m_j/rho_j) W_ij with the previous
+    /// densities; default false (with equal masses it only filters the previous densities)
+    pub shepard: bool,
+    /// delta-SPH density diffusion coefficient (rate density); default 0.1, 0 allowed
+    pub delta: f64,
+    /// Monaghan artificial viscosity alpha; default 0.01, 0 allowed
+    pub alpha: f64,
+    /// dynamic viscosity mu (Pa s) of the Morris laminar term; default 1.0e-3 (water), 0 allowed
+    pub viscosity: f64,
+    /// rest density rho0 (kg/m^3); default 1000
+    pub rho0: f64,
+    /// Tait exponent gamma; default 7
+    pub gamma: f64,
+    /// speed of sound c0 (m/s); default: c0_factor x the expected maximum speed
+    pub c0: Option<f64>,
+    /// c0 over the expected maximum speed, used when c0 is not given; default 10
+    pub c0_factor: f64,
+    /// Courant number C of dt = C min(h/(c0+v_max), sqrt(h/a_max), h^2/nu); default 0.2
+    pub cfl: f64,
+    /// allowed fluid density band as fractions of rho0; default [0.7, 1.3]
+    pub density_band: [f64; 2],
+    /// the run stops if dt falls below this fraction of the initial C h/c0; default 1e-3
+    pub dt_floor_ratio: f64,
+    /// walls and baffles: fixed-particles (default), repulsive, reflective
+    pub boundary: BoundaryMethod,
+    /// fraction of normal velocity lost at a reflective wall; default 0.1
+    pub wall_damping: f64,
+    /// velocity relaxation rate (1/s) for steady-state runs; default 0 (off)
+    pub damping_rate: f64,
+    /// relaxation applies while t < damping_until (s); default 0
+    pub damping_until: f64,
+}
+
+impl Default for SolverOptions {
+    fn default() -> Self {
+        SolverOptions {
+            kernel: KernelKind::CubicSpline,
+            h_ratio: 1.2,
+            density: DensityMethod::Rate,
+            shepard: false,
+            delta: 0.1,
+            alpha: 0.01,
+            viscosity: 1.0e-3,
+            rho0: 1000.0,
+            gamma: 7.0,
+            c0: None,
+            c0_factor: 10.0,
+            cfl: 0.2,
+            density_band: [0.7, 1.3],
+            dt_floor_ratio: 1e-3,
+            boundary: BoundaryMethod::FixedParticles,
+            wall_damping: 0.1,
+            damping_rate: 0.0,
+            damping_until: 0.0,
+        }
+    }
+}
+
+impl SolverOptions {
+    /// The solver parameters these options give at spacing `dx` with speed of sound `c0` (no
+    /// walls or symmetry planes: the caller adds them).
+    pub fn params<const D: usize>(
+        &self,
+        dx: f64,
+        c0: f64,
+        body: BodyForce,
+        repulsion: Repulsion,
+        domain: Option<Domain<D>>,
+    ) -> SimParams<D> {
+        let h = self.h_ratio * dx;
+        SimParams {
+            kernel: self.kernel,
+            h,
+            dx,
+            eos: crate::sph::equations::Tait {
+                rho0: self.rho0,
+                c0,
+                gamma: self.gamma,
+            },
+            density: self.density,
+            shepard: self.shepard,
+            delta: self.delta,
+            alpha: self.alpha,
+            mu: self.viscosity,
+            cfl: self.cfl,
+            body,
+            damping_rate: self.damping_rate,
+            damping_until: self.damping_until,
+            walls: Vec::new(),
+            symmetry: Vec::new(),
+            repulsion,
+            domain,
+            density_band: self.density_band,
+            dt_floor: self.dt_floor_ratio * self.cfl * h / c0,
+        }
+    }
+}
+

@@ -1,0 +1,313 @@
+//! The interaction loop: summation density and the slab-parallel force loop, each pair once,
+//! added to both sides.
+
+use super::pair::PairTerms;
+use super::{DensityMethod, Plane, Simulation};
+use crate::sph::kernel::{KernelKind, Shape};
+use crate::sph::neighbours::CellGrid;
+use crate::sph::particles::Kind;
+use nalgebra::SVector;
+use rayon::prelude::*;
+
+/// Visit the neighbours of x within `radius` and, for every symmetry plane closer than `radius`,
+/// the mirror images of the particles across it: `f(j, r_ij, r^2, image plane)`, where for an
+/// image r_ij = x - M(x_j) (the mirror of M(x) - x_j).
+#[inline(always)]
+fn neighbours_and_images<const D: usize>(
+    grid: &CellGrid<D>,
+    pos: &[SVector<f64, D>],
+    symmetry: &[Plane<D>],
+    x: &SVector<f64, D>,
+    radius: f64,
+    mut f: impl FnMut(usize, SVector<f64, D>, f64, Option<&Plane<D>>),
+) {
+    // one call site of `f`, so that it is inlined into the neighbour loop
+    let mut image: Option<&Plane<D>> = None;
+    let mut next = 0;
+    loop {
+        let xq = match image {
+            Some(s) => s.mirror_point(x),
+            None => *x,
+        };
+        grid.for_each_neighbor(pos, &xq, radius, |j, d, r2| {
+            let rij = match image {
+                Some(s) => s.mirror_vector(&d),
+                None => d,
+            };
+            f(j, rij, r2, image)
+        });
+        // the next plane closer than the radius
+        loop {
+            match symmetry.get(next) {
+                None => return,
+                Some(s) => {
+                    next += 1;
+                    if s.distance(x) < radius {
+                        image = Some(s);
+                        break;
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// What the slab tasks of the force loop share.
+struct SlabContext<'a, 'b, S: Shape, const D: usize> {
+    pairs: &'a PairTerms<'b, S, D>,
+    grid: &'a CellGrid<D>,
+    pos: &'a [SVector<f64, D>],
+    sym: &'a [Plane<D>],
+    cell_has_fluid: &'a [bool],
+    support: f64,
+}
+
+impl<S: Shape, const D: usize> SlabContext<'_, '_, S, D> {
+    /// Slab tasks t0..t1 of a phase (task t is slab phase + 2t); `acc` and `drho` hold the
+    /// particles from index `base` to the end of the last task's slab pair.
+    fn run_tasks(
+        &self,
+        phase: usize,
+        t0: usize,
+        t1: usize,
+        acc: &mut [SVector<f64, D>],
+        drho: &mut [f64],
+        base: usize,
+    ) {
+        if t1 - t0 == 1 {
+            self.slab(phase + 2 * t0, acc, drho, base);
+            return;
+        }
+        let mid = (t0 + t1) / 2;
+        let split = self.grid.slab_start(phase + 2 * mid, self.support) - base;
+        let (acc_l, acc_r) = acc.split_at_mut(split);
+        let (drho_l, drho_r) = drho.split_at_mut(split);
+        rayon::join(
+            || self.run_tasks(phase, t0, mid, acc_l, drho_l, base),
+            || self.run_tasks(phase, mid, t1, acc_r, drho_r, base + split),
+        );
+    }
+
+    /// The particles of slab `s`: their forward pairs (added to both sides; the partners lie in
+    /// slab s or s + 1, inside `acc`/`drho`, which start at particle `base`) and their symmetry
+    /// images (added to themselves).
+    fn slab(&self, s: usize, acc: &mut [SVector<f64, D>], drho: &mut [f64], base: usize) {
+        let pairs = self.pairs;
+        let grid = self.grid;
+        let support = self.support;
+        let lo = grid.slab_start(s, support);
+        let hi = grid.slab_start(s + 1, support);
+        for i in lo..hi {
+            let kind_i = pairs.kind[i];
+            let xi = self.pos[i];
+            if kind_i != Kind::Fluid
+                && !grid.any_cell_near(&xi, support, |c| self.cell_has_fluid[c])
+            {
+                // no fluid within the support (images of fluid are fluid near the plane, so
+                // they are near too): a wall or repulsive particle does nothing
+                continue;
+            }
+            let me = pairs.particle(i, pairs.vel[i]);
+            let mut a = SVector::<f64, D>::zeros();
+            let mut d = 0.0;
+            grid.for_each_forward_neighbor(self.pos, i, support, |j, rij, r2| {
+                let other = pairs.particle(j, pairs.vel[j]);
+                if let Some(o) = pairs.pair(&me, &other, &rij, r2) {
+                    a += o.a_i;
+                    d += o.d_i;
+                    acc[j - base] += o.a_j;
+                    drho[j - base] += o.d_j;
+                }
+            });
+            for plane in self.sym {
+                if plane.distance(&xi) >= support {
+                    continue;
+                }
+                let xm = plane.mirror_point(&xi);
+                grid.for_each_neighbor(self.pos, &xm, support, |j, dm, r2| {
+                    let rij = plane.mirror_vector(&dm);
+                    let other = pairs.particle(j, plane.mirror_vector(&pairs.vel[j]));
+                    if let Some(o) = pairs.pair(&me, &other, &rij, r2) {
+                        a += o.a_i;
+                        d += o.d_i;
+                    }
+                });
+            }
+            acc[i - base] += a;
+            drho[i - base] += d;
+        }
+    }
+}
+
+impl<const D: usize> Simulation<D> {
+    /// Summation density rho_i = max(rho0, sum_j m_j W_ij) over fluid and fixed boundary
+    /// particles, with optional Shepard normalisation by sum_j (m_j/rho_j) W_ij (with the previous
+    /// densities: a filter that keeps uniform-mass densities where they were, so it is off by
+    /// default). Writes rho_pred and p/rho^2.
+    /// The summation-density pass on the current state (public for the benchmarks).
+    pub fn summation_density(&mut self) {
+        let eos = self.params.eos;
+        let shepard = self.params.shepard;
+        let kernel = self.kernel;
+        let support = kernel.support();
+        let p = &self.particles;
+        let grid = &self.grid;
+        let sym = &self.params.symmetry;
+        self.rho_pred
+            .par_iter_mut()
+            .zip(self.p_over_rho2.par_iter_mut())
+            .zip(self.inv_rho.par_iter_mut())
+            .enumerate()
+            .with_min_len(256)
+            .for_each(|(i, ((rp, pr), ir))| {
+                if p.kind[i] == Kind::Repulsive {
+                    *rp = eos.rho0;
+                    *ir = 1.0 / eos.rho0;
+                    *pr = 0.0;
+                    return;
+                }
+                let xi = p.pos[i];
+                let mut sum = 0.0;
+                let mut norm = 0.0;
+                let mut add = |j: usize, r2: f64| {
+                    if p.kind[j] == Kind::Repulsive {
+                        return;
+                    }
+                    let w = kernel.w(r2.sqrt());
+                    sum += p.mass[j] * w;
+                    norm += p.mass[j] / p.rho[j] * w;
+                };
+                neighbours_and_images(grid, &p.pos, sym, &xi, support, |j, _, r2, _| add(j, r2));
+                let r = if shepard && norm > 0.0 {
+                    sum / norm
+                } else {
+                    sum
+                };
+                // a particle whose kernel is cut by the free surface (or a wall particle away
+                // from the liquid) reads a density deficit; the liquid there is at ambient
+                // pressure and cannot pull, so the density is not taken below rho0
+                let r = r.max(eos.rho0);
+                *rp = r;
+                *ir = 1.0 / r;
+                *pr = eos.pressure(r) * (*ir * *ir);
+            });
+    }
+
+    /// Accelerations and density rates from the predicted state.
+    /// The interaction loop on the current state (public for the benchmarks).
+    pub fn compute_forces(&mut self) {
+        use crate::sph::kernel::shape;
+        // one compiled loop per kernel, so the kernel profile is inlined without a branch
+        match self.kernel.kind() {
+            KernelKind::CubicSpline => self.forces_as::<shape::Cubic>(),
+            KernelKind::WendlandC2 => self.forces_as::<shape::Wendland>(),
+            KernelKind::Poly6 => self.forces_as::<shape::Poly6>(),
+            KernelKind::Spiky => self.forces_as::<shape::Spiky>(),
+            KernelKind::Lucy => self.forces_as::<shape::Lucy>(),
+            KernelKind::Gaussian => self.forces_as::<shape::Gaussian>(),
+        }
+    }
+
+    /// The pair equations with their constants and the arrays of the predicted state.
+    pub(super) fn pair_terms<S: Shape>(&self) -> PairTerms<'_, S, D> {
+        let prm = &self.params;
+        let h = self.kernel.h();
+        let rate = prm.density == DensityMethod::Rate;
+        let p = &self.particles;
+        PairTerms {
+            kernel: self.kernel,
+            eta2: 0.01 * h * h,
+            rate,
+            delta_h_c0: if rate {
+                prm.delta * h * prm.eos.c0
+            } else {
+                0.0
+            },
+            alpha_c0_h: prm.alpha * prm.eos.c0 * h,
+            mu_sum: 2.0 * prm.mu,
+            rep: prm.repulsion,
+            kind: &p.kind,
+            mass: &p.mass,
+            vel: &self.vel_pred,
+            rho: &self.rho_pred,
+            inv_rho: &self.inv_rho,
+            pr2: &self.p_over_rho2,
+            shape: std::marker::PhantomData,
+        }
+    }
+
+    /// The interaction loop for the kernel kind `S`. Each pair is evaluated once, by its lower
+    /// (sorted) index, and added to both particles. Particles are sorted by cell with the slab
+    /// axis slowest, and a slab (cell layers one support thick) only has neighbours in itself
+    /// and the slabs next to it; so the even slabs, each writing to itself and the next slab, run
+    /// in parallel, then the odd ones. No two threads write the same particle, and each
+    /// particle's sum is taken in the same order whatever the number of threads. Symmetry images
+    /// are gathered by each particle for itself.
+    pub(super) fn forces_as<S: Shape>(&mut self) {
+        let prm = &self.params;
+        let kernel = self.kernel;
+        let support = kernel.support();
+        let body = prm.body.vector::<D>(self.time);
+        let relax = if self.time < prm.damping_until {
+            prm.damping_rate
+        } else {
+            0.0
+        };
+        // moved out for the loop (no copy) so that the pair terms can borrow the rest of self
+        let mut acc_v = std::mem::take(&mut self.acc);
+        let mut drho_v = std::mem::take(&mut self.drho);
+        let p = &self.particles;
+        let pairs = self.pair_terms::<S>();
+        let ctx = SlabContext {
+            pairs: &pairs,
+            grid: &self.grid,
+            pos: &p.pos,
+            sym: &prm.symmetry,
+            cell_has_fluid: &self.cell_has_fluid,
+            support,
+        };
+        let acc = &mut acc_v;
+        let drho = &mut drho_v;
+        acc.par_iter_mut()
+            .zip(drho.par_iter_mut())
+            .with_min_len(4096)
+            .for_each(|(a, d)| {
+                *a = SVector::zeros();
+                *d = 0.0;
+            });
+        let n_slabs = ctx.grid.slab_count(support);
+        for phase in 0..2 {
+            // task t handles slab phase + 2t and writes to it and the next one
+            let tasks = n_slabs.saturating_sub(phase).div_ceil(2);
+            if tasks == 0 {
+                continue;
+            }
+            let first = ctx.grid.slab_start(phase, support);
+            ctx.run_tasks(
+                phase,
+                0,
+                tasks,
+                &mut acc[first..],
+                &mut drho[first..],
+                first,
+            );
+        }
+        let kind = &p.kind;
+        let vel = &self.vel_pred;
+        acc.par_iter_mut()
+            .enumerate()
+            .with_min_len(4096)
+            .for_each(|(i, a)| {
+                if kind[i] == Kind::Fluid {
+                    *a += body;
+                    if relax > 0.0 {
+                        *a -= vel[i] * relax;
+                    }
+                } else {
+                    *a = SVector::zeros();
+                }
+            });
+        self.acc = acc_v;
+        self.drho = drho_v;
+    }
+}

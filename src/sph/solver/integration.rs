@@ -1,0 +1,200 @@
+//! The kick-drift-kick leapfrog: first kick and drift with wall and symmetry reflections, the
+//! predicted state, and the second kick with the per-particle checks.
+
+use super::diagnostics::{StepStats, FAIL_DENSITY, FAIL_DOMAIN, FAIL_NONFINITE};
+use super::{DensityMethod, Instability, Simulation};
+use crate::sph::particles::Kind;
+use nalgebra::SVector;
+use rayon::prelude::*;
+
+impl<const D: usize> Simulation<D> {
+    /// Advance one time step.
+    pub fn step(&mut self) -> Result<(), Instability> {
+        let t0 = std::time::Instant::now();
+        let dt = self.dt;
+        let rate = self.params.density == DensityMethod::Rate;
+        {
+            let p = &mut self.particles;
+            let acc = &self.acc;
+            let drho = &self.drho;
+            let walls = &self.params.walls;
+            let sym = &self.params.symmetry;
+            p.pos
+                .par_iter_mut()
+                .zip(p.vel.par_iter_mut())
+                .zip(p.rho.par_iter_mut())
+                .zip(p.kind.par_iter())
+                .enumerate()
+                .with_min_len(512)
+                .for_each(|(i, (((x, v), rho), kind))| match kind {
+                    Kind::Fluid => {
+                        *v += acc[i] * (0.5 * dt);
+                        *x += *v * dt;
+                        if rate {
+                            *rho += 0.5 * dt * drho[i];
+                        }
+                        for w in walls {
+                            let d = w.plane.distance(x);
+                            if d < 0.0 {
+                                *x -= w.plane.normal * (2.0 * d);
+                                let vn = v.dot(&w.plane.normal);
+                                if vn < 0.0 {
+                                    *v -= w.plane.normal * ((2.0 - w.damping) * vn);
+                                }
+                            }
+                        }
+                        for s in sym {
+                            let d = s.distance(x);
+                            if d < 0.0 {
+                                *x -= s.normal * (2.0 * d);
+                                let vn = v.dot(&s.normal);
+                                if vn < 0.0 {
+                                    *v -= s.normal * (2.0 * vn);
+                                }
+                            }
+                        }
+                    }
+                    Kind::Fixed => {
+                        if rate {
+                            *rho += 0.5 * dt * drho[i];
+                        }
+                    }
+                    Kind::Repulsive => {}
+                });
+        }
+        self.time += dt;
+        self.steps += 1;
+        let t1 = std::time::Instant::now();
+        self.sort()?;
+        let t2 = std::time::Instant::now();
+        self.predict(dt);
+        if !rate {
+            self.summation_density();
+        }
+        let t3 = std::time::Instant::now();
+        self.compute_forces();
+        let t4 = std::time::Instant::now();
+        let stats = self.finish_kick(dt);
+        let t5 = std::time::Instant::now();
+        let tm = &mut self.timings;
+        tm.integration += (t1 - t0).as_secs_f64() + (t5 - t4).as_secs_f64();
+        tm.neighbour_search += (t2 - t1).as_secs_f64();
+        tm.density += (t3 - t2).as_secs_f64();
+        tm.forces += (t4 - t3).as_secs_f64();
+        self.apply_stats(stats)
+    }
+
+    /// Predicted velocity and density at the end of the step, and p/rho^2.
+    pub(super) fn predict(&mut self, dt: f64) {
+        let rate = self.params.density == DensityMethod::Rate;
+        let eos = self.params.eos;
+        let p = &self.particles;
+        let acc = &self.acc;
+        let drho = &self.drho;
+        self.vel_pred
+            .par_iter_mut()
+            .zip(self.rho_pred.par_iter_mut())
+            .zip(self.p_over_rho2.par_iter_mut())
+            .zip(self.inv_rho.par_iter_mut())
+            .enumerate()
+            .with_min_len(512)
+            .for_each(|(i, (((vp, rp), pr), ir))| {
+                let kind = p.kind[i];
+                *vp = if kind == Kind::Fluid {
+                    p.vel[i] + acc[i] * (0.5 * dt)
+                } else {
+                    SVector::zeros()
+                };
+                let mut r = if rate {
+                    p.rho[i] + 0.5 * dt * drho[i]
+                } else {
+                    p.rho[i]
+                };
+                if kind == Kind::Fixed {
+                    r = r.max(eos.rho0);
+                }
+                *rp = r;
+                *ir = 1.0 / r;
+                *pr = eos.pressure(r) * (*ir * *ir);
+            });
+    }
+
+    /// Second half kick and diagnostics.
+    pub(super) fn finish_kick(&mut self, dt: f64) -> StepStats {
+        let rate = self.params.density == DensityMethod::Rate;
+        let rho0 = self.params.eos.rho0;
+        let band = [
+            self.params.density_band[0] * rho0,
+            self.params.density_band[1] * rho0,
+        ];
+        let domain = self.params.domain;
+        let acc = &self.acc;
+        let drho = &self.drho;
+        let rho_pred = &self.rho_pred;
+        let p = &mut self.particles;
+        let kinds = &p.kind;
+        let ids = &p.id;
+        let pos = &p.pos;
+        p.vel
+            .par_iter_mut()
+            .zip(p.rho.par_iter_mut())
+            .enumerate()
+            .with_min_len(512)
+            .fold(StepStats::default, |mut st, (i, (v, rho))| {
+                let kind = kinds[i];
+                if rate {
+                    *rho += 0.5 * dt * drho[i];
+                    if kind == Kind::Fixed {
+                        *rho = rho.max(rho0);
+                    }
+                } else {
+                    *rho = rho_pred[i];
+                }
+                if kind != Kind::Fluid {
+                    if !rho.is_finite() && st.fail.is_none() {
+                        st.fail = Some((ids[i], FAIL_NONFINITE, *rho));
+                    }
+                    return st;
+                }
+                *v += acc[i] * (0.5 * dt);
+                let vn = v.norm();
+                let an = acc[i].norm();
+                let x = &pos[i];
+                let fail = if !(vn.is_finite()
+                    && an.is_finite()
+                    && rho.is_finite()
+                    && x.iter().all(|c| c.is_finite()))
+                {
+                    Some((ids[i], FAIL_NONFINITE, f64::NAN))
+                } else if let Some(dom) = domain {
+                    let mut out = None;
+                    for a in 0..D {
+                        let excess = (dom.lo[a] - x[a]).max(x[a] - dom.hi[a]);
+                        if excess > dom.tolerance {
+                            out = Some((ids[i], FAIL_DOMAIN, excess));
+                            break;
+                        }
+                    }
+                    out
+                } else {
+                    None
+                };
+                let fail = fail.or_else(|| {
+                    if *rho < band[0] || *rho > band[1] {
+                        Some((ids[i], FAIL_DENSITY, *rho))
+                    } else {
+                        None
+                    }
+                });
+                if let Some(f) = fail {
+                    if st.fail.is_none_or(|g| f.0 < g.0) {
+                        st.fail = Some(f);
+                    }
+                }
+                st.vmax = st.vmax.max(vn);
+                st.amax = st.amax.max(an);
+                st
+            })
+            .reduce(StepStats::default, StepStats::merge)
+    }
+}

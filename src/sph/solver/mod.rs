@@ -1,0 +1,348 @@
+//! The weakly-compressible SPH time integrator.
+//!
+//! One step (kick-drift-kick leapfrog, one force evaluation per step):
+//! 1. kick: v_{n+1/2} = v_n + dt/2 a_n, rho_{n+1/2} = rho_n + dt/2 D_n (rate density);
+//! 2. drift: x_{n+1} = x_n + dt v_{n+1/2}; reflective walls and symmetry planes reflect;
+//! 3. sort the particles by cell and rebuild the grid;
+//! 4. predict v* = v_{n+1/2} + dt/2 a_n, rho* = rho_{n+1/2} + dt/2 D_n (or the summation density);
+//! 5. forces: a_{n+1}, D_{n+1} from (x_{n+1}, v*, rho*);
+//! 6. kick: v_{n+1} = v_{n+1/2} + dt/2 a_{n+1}, rho_{n+1} = rho_{n+1/2} + dt/2 D_{n+1};
+//!    diagnostics (non-finite values, particles outside the domain, density band) and the next
+//!    time step dt = C min(h/(c0 + v_max), sqrt(h/|a|_max), h^2/nu).
+
+mod diagnostics;
+mod forces;
+mod integration;
+mod pair;
+mod params;
+
+pub use params::{BodyForce, DensityMethod, Domain, Instability, Plane, Repulsion, SimParams, Wall};
+
+use crate::sph::kernel::Kernel;
+use crate::sph::neighbours::CellGrid;
+use crate::sph::particles::{apply_perm, Kind, Particles};
+use nalgebra::SVector;
+use serde::Serialize;
+
+/// Wall time spent in each phase of the steps (s): neighbour search (cell sort and grid),
+/// density (prediction, and the summation pass where used), forces (the interaction loop with the
+/// continuity equation), integration (kicks, drift, walls, diagnostics).
+#[derive(Clone, Copy, Debug, Default, Serialize)]
+pub struct StepTimings {
+    /// cell sort and grid build
+    pub neighbour_search: f64,
+    /// density prediction / summation
+    pub density: f64,
+    /// interaction loop
+    pub forces: f64,
+    /// kicks, drift, walls, diagnostics
+    pub integration: f64,
+}
+
+/// A running simulation.
+pub struct Simulation<const D: usize> {
+    /// resolved parameters
+    pub params: SimParams<D>,
+    /// the kernel
+    pub kernel: Kernel<D>,
+    /// the particles (sorted by cell after every step)
+    pub particles: Particles<D>,
+    /// the neighbour grid, valid for the current positions
+    pub grid: CellGrid<D>,
+    /// simulated time (s)
+    pub time: f64,
+    /// steps taken
+    pub steps: u64,
+    /// the time step the next step will take (s)
+    pub dt: f64,
+    /// largest fluid speed after the last step (m/s)
+    pub v_max: f64,
+    /// largest fluid acceleration after the last step (m/s^2)
+    pub a_max: f64,
+    /// accumulated wall time of each phase of the steps taken (s)
+    pub timings: StepTimings,
+    acc: Vec<SVector<f64, D>>,
+    drho: Vec<f64>,
+    vel_pred: Vec<SVector<f64, D>>,
+    rho_pred: Vec<f64>,
+    p_over_rho2: Vec<f64>,
+    /// 1/rho of the predicted density
+    inv_rho: Vec<f64>,
+    /// per grid cell: does it hold a fluid particle (lets wall particles far from the liquid
+    /// skip their neighbour loop)
+    cell_has_fluid: Vec<bool>,
+    scratch_v: Vec<SVector<f64, D>>,
+    scratch_f: Vec<f64>,
+    scratch_k: Vec<Kind>,
+    scratch_u8: Vec<u8>,
+    scratch_u32: Vec<u32>,
+}
+
+impl<const D: usize> Simulation<D> {
+    /// Set up a simulation and evaluate the forces at t = 0.
+    pub fn new(params: SimParams<D>, particles: Particles<D>) -> Result<Self, Instability> {
+        let kernel = Kernel::<D>::new(params.kernel, params.h);
+        let n = particles.len();
+        let mut sim = Simulation {
+            // cells of one support: with half-size cells the row-trimmed query scans fewer
+            // candidates, but on the 3D tank it was not faster (bench tank-3d, 2 cores)
+            grid: CellGrid::new(kernel.support()),
+            kernel,
+            particles,
+            time: 0.0,
+            steps: 0,
+            dt: 0.0,
+            v_max: 0.0,
+            a_max: 0.0,
+            timings: StepTimings::default(),
+            acc: vec![SVector::zeros(); n],
+            drho: vec![0.0; n],
+            vel_pred: vec![SVector::zeros(); n],
+            rho_pred: vec![0.0; n],
+            p_over_rho2: vec![0.0; n],
+            inv_rho: vec![0.0; n],
+            cell_has_fluid: Vec::new(),
+            scratch_v: Vec::with_capacity(n),
+            scratch_f: Vec::with_capacity(n),
+            scratch_k: Vec::with_capacity(n),
+            scratch_u8: Vec::with_capacity(n),
+            scratch_u32: Vec::with_capacity(n),
+            params,
+        };
+        sim.sort()?;
+        sim.predict(0.0);
+        if sim.params.density == DensityMethod::Summation {
+            sim.summation_density();
+        }
+        sim.compute_forces();
+        let stats = sim.finish_kick(0.0);
+        sim.apply_stats(stats)?;
+        Ok(sim)
+    }
+
+    /// Number of particles of each kind: (fluid, fixed, repulsive).
+    pub fn counts(&self) -> (usize, usize, usize) {
+        let p = &self.particles;
+        (
+            p.count(Kind::Fluid),
+            p.count(Kind::Fixed),
+            p.count(Kind::Repulsive),
+        )
+    }
+
+    /// Sort the particles by cell and rebuild the grid (public for the benchmarks).
+    pub fn sort(&mut self) -> Result<(), Instability> {
+        // slabs (the parallel work units of the force loop) across the liquid's longest extent
+        let mut lo = [f64::INFINITY; D];
+        let mut hi = [f64::NEG_INFINITY; D];
+        for (x, k) in self.particles.pos.iter().zip(&self.particles.kind) {
+            if *k == Kind::Fluid {
+                for a in 0..D {
+                    lo[a] = lo[a].min(x[a]);
+                    hi[a] = hi[a].max(x[a]);
+                }
+            }
+        }
+        if lo[0].is_finite() && hi[0].is_finite() {
+            self.grid
+                .set_slab_hint(std::array::from_fn(|a| hi[a] - lo[a]));
+        }
+        if let Err(e) = self.grid.build(&self.particles.pos) {
+            return Err(Instability {
+                time: self.time,
+                step: self.steps,
+                particle: None,
+                quantity: "position".into(),
+                detail: format!(
+                    "particles spread over {:.3e} neighbour cells (bounding box {:?} .. {:?} m): a particle ran away",
+                    e.cells, e.min, e.max
+                ),
+            });
+        }
+        let perm = self.grid.perm();
+        let p = &mut self.particles;
+        apply_perm(&mut p.pos, perm, &mut self.scratch_v);
+        apply_perm(&mut p.vel, perm, &mut self.scratch_v);
+        apply_perm(&mut self.acc, perm, &mut self.scratch_v);
+        apply_perm(&mut p.rho, perm, &mut self.scratch_f);
+        apply_perm(&mut p.mass, perm, &mut self.scratch_f);
+        apply_perm(&mut self.drho, perm, &mut self.scratch_f);
+        apply_perm(&mut p.kind, perm, &mut self.scratch_k);
+        apply_perm(&mut p.group, perm, &mut self.scratch_u8);
+        apply_perm(&mut p.id, perm, &mut self.scratch_u32);
+        let ncell = self.grid.cell_count();
+        self.cell_has_fluid.clear();
+        self.cell_has_fluid.resize(ncell, false);
+        for c in 0..ncell {
+            self.cell_has_fluid[c] = p.kind[self.grid.cell_range(c)].contains(&Kind::Fluid);
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sph::equations::Tait;
+    use crate::sph::kernel::{shape, KernelKind};
+    use crate::sph::particles::group;
+
+    /// A jittered 3D block of fluid above a fixed floor, with a few repulsive particles and a
+    /// symmetry plane at x = 0, in random motion.
+    fn cloud() -> Simulation<3> {
+        let dx = 0.01;
+        let mut state = 987654321u64;
+        let mut rnd = move || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((state >> 11) as f64 / (1u64 << 53) as f64) - 0.5
+        };
+        let mut p = Particles::<3>::default();
+        for i in 0..9 {
+            for j in 0..6 {
+                for k in -2..7 {
+                    let mut x = SVector::<f64, 3>::new(
+                        (i as f64 + 0.5) * dx,
+                        (j as f64 + 0.5) * dx,
+                        (k as f64 + 0.5) * dx,
+                    );
+                    let (kind, grp) = if k < 0 {
+                        (Kind::Fixed, group::WALL)
+                    } else if k == 6 && i % 3 == 0 {
+                        (Kind::Repulsive, group::OBSTACLE)
+                    } else {
+                        (Kind::Fluid, group::FLUID)
+                    };
+                    let mut v = SVector::zeros();
+                    if kind == Kind::Fluid {
+                        x += SVector::<f64, 3>::new(rnd(), rnd(), rnd()) * (0.3 * dx);
+                        x[0] = x[0].abs().max(0.05 * dx);
+                        v = SVector::<f64, 3>::new(rnd(), rnd(), rnd()) * 0.5;
+                    }
+                    let rho = 1000.0 * (1.0 + 0.01 * rnd());
+                    p.push(x, v, rho, 1000.0 * dx.powi(3), kind, grp);
+                }
+            }
+        }
+        let prm = SimParams::<3> {
+            kernel: KernelKind::CubicSpline,
+            h: 1.3 * dx,
+            dx,
+            eos: Tait {
+                rho0: 1000.0,
+                c0: 20.0,
+                gamma: 7.0,
+            },
+            density: DensityMethod::Rate,
+            shepard: false,
+            delta: 0.1,
+            alpha: 0.05,
+            mu: 1.0e-3,
+            cfl: 0.2,
+            body: BodyForce {
+                gravity: 9.81,
+                accel: 2.0,
+                duration: 1.0,
+                ramp: 0.0,
+            },
+            damping_rate: 0.0,
+            damping_until: 0.0,
+            walls: vec![],
+            symmetry: vec![Plane {
+                point: SVector::zeros(),
+                normal: SVector::<f64, 3>::new(1.0, 0.0, 0.0),
+            }],
+            repulsion: Repulsion {
+                r0: dx,
+                d: 1.0,
+                p1: 12,
+                p2: 4,
+            },
+            domain: None,
+            density_band: [0.5, 1.5],
+            dt_floor: 1e-12,
+        };
+        Simulation::new(prm, p).unwrap()
+    }
+
+    /// The pairwise loop (each pair once, added to both sides, slabs in two phases) equals a
+    /// brute-force O(N^2) gather of the same pair equations, images included.
+    #[test]
+    fn pair_loop_matches_brute_force_gather() {
+        let sim = cloud();
+        let pairs = sim.pair_terms::<shape::Cubic>();
+        let p = &sim.particles;
+        let support = sim.kernel.support();
+        let body = sim.params.body.vector::<3>(sim.time);
+        let mut scale_a: f64 = 0.0;
+        let mut scale_d: f64 = 0.0;
+        let mut reference = Vec::new();
+        for i in 0..p.len() {
+            let me = pairs.particle(i, pairs.vel[i]);
+            let (mut a, mut d) = (SVector::<f64, 3>::zeros(), 0.0);
+            for j in 0..p.len() {
+                let mut add = |rij: SVector<f64, 3>, v: SVector<f64, 3>| {
+                    let r2 = rij.norm_squared();
+                    if r2 < support * support {
+                        if let Some(o) = pairs.pair(&me, &pairs.particle(j, v), &rij, r2) {
+                            a += o.a_i;
+                            d += o.d_i;
+                        }
+                    }
+                };
+                if j != i {
+                    add(p.pos[i] - p.pos[j], pairs.vel[j]);
+                }
+                for s in &sim.params.symmetry {
+                    add(
+                        p.pos[i] - s.mirror_point(&p.pos[j]),
+                        s.mirror_vector(&pairs.vel[j]),
+                    );
+                }
+            }
+            if p.kind[i] == Kind::Fluid {
+                a += body;
+            } else {
+                a = SVector::zeros();
+            }
+            scale_a = scale_a.max(a.norm());
+            scale_d = scale_d.max(d.abs());
+            reference.push((a, d));
+        }
+        assert!(scale_a > 1.0 && scale_d > 1.0, "the cloud must move");
+        for (i, (a, d)) in reference.iter().enumerate() {
+            assert!(
+                (sim.acc[i] - a).norm() <= 1e-10 * scale_a,
+                "particle {i} ({:?}): acceleration {:?} vs brute force {:?}",
+                p.kind[i],
+                sim.acc[i],
+                a
+            );
+            assert!(
+                (sim.drho[i] - d).abs() <= 1e-10 * scale_d,
+                "particle {i}: density rate {} vs brute force {d}",
+                sim.drho[i]
+            );
+        }
+    }
+
+    /// The force loop gives bit-identical results on 1 and 3 threads.
+    #[test]
+    fn forces_do_not_depend_on_the_thread_count() {
+        let run = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| {
+                let mut sim = cloud();
+                for _ in 0..5 {
+                    sim.step().unwrap();
+                }
+                (sim.acc.clone(), sim.drho.clone(), sim.particles.pos.clone())
+            })
+        };
+        assert_eq!(run(1), run(3));
+    }
+}

@@ -1,0 +1,184 @@
+//! Every resolved number the integrator needs, and the instability it reports.
+
+use crate::sph::equations::Tait;
+use crate::sph::kernel::KernelKind;
+use nalgebra::SVector;
+use serde::{Deserialize, Serialize};
+
+/// How density is obtained.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum DensityMethod {
+    /// rho_i = sum_j m_j W_ij (optionally Shepard-normalised).
+    Summation,
+    /// Continuity equation d rho_i/dt = sum_j m_j v_ij . grad W_ij (default).
+    #[default]
+    Rate,
+}
+
+impl DensityMethod {
+    /// Name as written in files.
+    pub fn name(self) -> &'static str {
+        match self {
+            DensityMethod::Summation => "summation",
+            DensityMethod::Rate => "rate",
+        }
+    }
+}
+
+/// A plane through `point` with unit `normal` pointing into the liquid.
+#[derive(Clone, Copy, Debug)]
+pub struct Plane<const D: usize> {
+    /// a point of the plane (m)
+    pub point: SVector<f64, D>,
+    /// unit normal, pointing into the liquid
+    pub normal: SVector<f64, D>,
+}
+
+impl<const D: usize> Plane<D> {
+    /// Signed distance of x from the plane (positive on the liquid side).
+    #[inline(always)]
+    pub fn distance(&self, x: &SVector<f64, D>) -> f64 {
+        (x - self.point).dot(&self.normal)
+    }
+    /// Mirror image of a point.
+    #[inline(always)]
+    pub fn mirror_point(&self, x: &SVector<f64, D>) -> SVector<f64, D> {
+        x - self.normal * (2.0 * self.distance(x))
+    }
+    /// Mirror image of a direction (velocity, separation).
+    #[inline(always)]
+    pub fn mirror_vector(&self, v: &SVector<f64, D>) -> SVector<f64, D> {
+        v - self.normal * (2.0 * v.dot(&self.normal))
+    }
+}
+
+/// A reflective wall: a particle that crosses the plane is put back at its mirror position and
+/// its normal velocity is reversed and reduced by the factor (1 - damping).
+#[derive(Clone, Copy, Debug)]
+pub struct Wall<const D: usize> {
+    /// the plane (normal into the liquid)
+    pub plane: Plane<D>,
+    /// fraction of the normal velocity lost at each reflection (the seed used 0.1)
+    pub damping: f64,
+}
+
+/// Monaghan (1994) repulsive-particle parameters.
+#[derive(Clone, Copy, Debug)]
+pub struct Repulsion {
+    /// range r0 (m), normally the particle spacing
+    pub r0: f64,
+    /// strength D (m^2/s^2), of the order of the largest speed squared (Monaghan: 5 g H)
+    pub d: f64,
+    /// exponents p1 > p2 (Monaghan: 12 and 4)
+    pub p1: i32,
+    /// see p1
+    pub p2: i32,
+}
+
+/// The felt body acceleration in the tank frame: gravity -g along the vertical (last) axis plus
+/// the felt lateral acceleration +a along x while the tank is accelerated in -x.
+#[derive(Clone, Copy, Debug)]
+pub struct BodyForce {
+    /// gravity g (m/s^2), acting along -z (the last axis)
+    pub gravity: f64,
+    /// felt lateral acceleration a (m/s^2) along +x
+    pub accel: f64,
+    /// the lateral acceleration acts for 0 <= t < duration (s)
+    pub duration: f64,
+    /// it ramps up smoothly as (1 - cos(pi t / ramp))/2 over the first `ramp` seconds (0: a step)
+    pub ramp: f64,
+}
+
+impl BodyForce {
+    /// Lateral acceleration felt at time t (m/s^2).
+    pub fn lateral(&self, t: f64) -> f64 {
+        if t < 0.0 || t >= self.duration {
+            return 0.0;
+        }
+        if self.ramp > 0.0 && t < self.ramp {
+            self.accel * 0.5 * (1.0 - (std::f64::consts::PI * t / self.ramp).cos())
+        } else {
+            self.accel
+        }
+    }
+    /// Acceleration vector at time t.
+    pub fn vector<const D: usize>(&self, t: f64) -> SVector<f64, D> {
+        let mut g = SVector::<f64, D>::zeros();
+        g[0] = self.lateral(t);
+        g[D - 1] -= self.gravity;
+        g
+    }
+}
+
+/// The box a fluid particle must stay in, with a tolerance.
+#[derive(Clone, Copy, Debug)]
+pub struct Domain<const D: usize> {
+    /// lower corner (m)
+    pub lo: SVector<f64, D>,
+    /// upper corner (m)
+    pub hi: SVector<f64, D>,
+    /// how far outside a particle may be before the run is stopped (m)
+    pub tolerance: f64,
+}
+
+/// Every resolved number the integrator needs. Files are turned into this by `design` and
+/// `scene`; tests build it directly.
+#[derive(Clone, Debug)]
+pub struct SimParams<const D: usize> {
+    /// kernel kind
+    pub kernel: KernelKind,
+    /// smoothing length h (m)
+    pub h: f64,
+    /// particle spacing dx (m)
+    pub dx: f64,
+    /// equation of state
+    pub eos: Tait,
+    /// density approach
+    pub density: DensityMethod,
+    /// Shepard normalisation of the summation density
+    pub shepard: bool,
+    /// delta-SPH coefficient (rate density only; 0 disables)
+    pub delta: f64,
+    /// Monaghan artificial viscosity alpha (0 disables)
+    pub alpha: f64,
+    /// dynamic viscosity mu (Pa s) for the Morris operator (0 disables)
+    pub mu: f64,
+    /// Courant number C of the time step
+    pub cfl: f64,
+    /// body force
+    pub body: BodyForce,
+    /// velocity relaxation rate (1/s) applied while t < damping_until (0 disables); a numerical
+    /// device to reach a steady state, never used in a transient result
+    pub damping_rate: f64,
+    /// see damping_rate (s)
+    pub damping_until: f64,
+    /// reflective walls
+    pub walls: Vec<Wall<D>>,
+    /// symmetry planes
+    pub symmetry: Vec<Plane<D>>,
+    /// repulsive-particle parameters (used only if repulsive particles exist)
+    pub repulsion: Repulsion,
+    /// domain check for fluid particles
+    pub domain: Option<Domain<D>>,
+    /// allowed band of fluid density, as fractions of rho0
+    pub density_band: [f64; 2],
+    /// the run stops when dt falls below this (s)
+    pub dt_floor: f64,
+}
+
+/// A diagnosed instability: what went wrong, where and when.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("unstable at t={time:.6} s (step {step}): {quantity}{}: {detail}", particle.map(|p| format!(" of particle {p}")).unwrap_or_default())]
+pub struct Instability {
+    /// simulated time (s)
+    pub time: f64,
+    /// step number
+    pub step: u64,
+    /// the particle's creation index, when one particle is to blame
+    pub particle: Option<u32>,
+    /// the quantity that failed (density, position, velocity, dt, ...)
+    pub quantity: String,
+    /// values and limits
+    pub detail: String,
+}

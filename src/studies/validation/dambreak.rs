@@ -1,0 +1,283 @@
+//! The 2D (and 3D, between symmetry planes) dam break of Martin & Moyce (1952), n^2 = 2, against
+//! their Table 2 (surge front) and Table 6 (residual column), with Koshizuka & Oka's (1996) MPS
+//! run of the same instantaneous release.
+
+use super::common::{first_reach, interpolate, read_reference, rel_errors, run_scene_variant, variants};
+use crate::scene::Scene;
+use crate::io::plot::{self, Series};
+use crate::sph::kernel::KernelKind;
+use crate::sph::solver::DensityMethod;
+use serde::Serialize;
+use std::path::Path;
+
+/// Column width a of the Martin & Moyce column (2.25 in, m).
+pub const MM_A: f64 = 0.05715;
+
+/// One variant's result.
+#[derive(Clone, Debug, Serialize)]
+pub struct DamBreakResult {
+    /// density approach and kernel
+    pub variant: String,
+    /// particle spacing (m)
+    pub dx: f64,
+    /// fluid particles
+    pub fluid_particles: usize,
+    /// all particles
+    pub particles: usize,
+    /// steps
+    pub steps: u64,
+    /// wall seconds
+    pub wall_seconds: f64,
+    /// ok or unstable
+    pub status: String,
+    /// the diagnosis of an unstable run
+    pub failure: Option<String>,
+    /// mean relative error of the front Z against Table 2 over the points with Z > 1.2, T <= 3
+    pub front_mean_rel_error: f64,
+    /// maximum of the same
+    pub front_max_rel_error: f64,
+    /// mean relative error of the back-wall height H against Table 6 for tau <= 3
+    pub height_mean_rel_error: f64,
+    /// maximum of the same
+    pub height_max_rel_error: f64,
+    /// largest |volume drift|
+    pub max_volume_drift: f64,
+    /// mean over Table 2's points (Z > 1.2, T <= 3) of T_table - T_run(Z): how far ahead in T the
+    /// run reaches the same front position
+    pub front_lead_t: f64,
+    /// mean relative difference of the front against Koshizuka & Oka's (1996) MPS simulation
+    /// (T <= 3, Z > 1.2): an independent numerical model of the same instantaneous release
+    pub front_mps_mean_rel_diff: f64,
+    /// (T, Z) of the run
+    #[serde(skip)]
+    pub front: Vec<(f64, f64)>,
+    /// (tau, H) of the run
+    #[serde(skip)]
+    pub height: Vec<(f64, f64)>,
+}
+
+/// Run the dam break scene `scene_path` with one variant; `data` holds the Martin & Moyce CSVs.
+pub fn dambreak_variant(
+    scene_path: &Path,
+    data: &Path,
+    label: &str,
+    density: DensityMethod,
+    kernel: KernelKind,
+    work: &Path,
+) -> Result<DamBreakResult, String> {
+    let run = run_scene_variant(scene_path, density, kernel, None, work)?;
+    let (ifr, iht) = (run.column("front_x")?, run.column("back_height")?);
+    let (scene, s) = (&run.scene, &run.summary);
+    let g = 9.81;
+    let a = MM_A;
+    // T = t sqrt(2 g/a), Z = x_front/a (particle front: dx/2 beyond the continuum front, hence
+    // the comparison for Z > 1.2 only); tau = t sqrt(g/a), H = eta/(2a)
+    let front: Vec<(f64, f64)> = run
+        .rows
+        .iter()
+        .map(|r| (r[0] * (2.0 * g / a).sqrt(), r[ifr] / a))
+        .collect();
+    let height: Vec<(f64, f64)> = run
+        .rows
+        .iter()
+        .map(|r| (r[0] * (g / a).sqrt(), r[iht] / (2.0 * a)))
+        .collect();
+    let t2 = read_reference(&data.join("martin_moyce_1952_table2_surge_front_n2_2_a2.25in.csv"))?;
+    let t6 =
+        read_reference(&data.join("martin_moyce_1952_table6_residual_height_n2_2_a2.25in.csv"))?;
+    let mps = read_reference(&data.join("koshizuka_oka_1996_surge_front_mps_pysph_digitized.csv"))?;
+    // the acceptance windows: a particle front is meaningful for Z > 1.2; T <= 3 and tau <= 3
+    let (fm, fx) = rel_errors(&front, &t2, 1.2, 3.0);
+    let (hm, hx) = rel_errors(&height, &t6, 0.0, 3.0);
+    let (mm, _) = rel_errors(&front, &mps, 1.2, 3.0);
+    let leads: Vec<f64> = t2
+        .iter()
+        .filter(|p| p.1 > 1.2 && p.0 <= 3.0)
+        .filter_map(|&(t, z)| first_reach(&front, z).map(|ts| t - ts))
+        .collect();
+    let lead = if leads.is_empty() {
+        f64::NAN
+    } else {
+        leads.iter().sum::<f64>() / leads.len() as f64
+    };
+    Ok(DamBreakResult {
+        variant: label.into(),
+        dx: scene.dx,
+        fluid_particles: s.fluid_particles,
+        particles: s.fluid_particles + s.boundary_particles,
+        steps: s.steps,
+        wall_seconds: s.wall_seconds,
+        status: s.status.clone(),
+        failure: s.failure.clone(),
+        front_mean_rel_error: fm,
+        front_max_rel_error: fx,
+        height_mean_rel_error: hm,
+        height_max_rel_error: hx,
+        max_volume_drift: s.max_volume_drift,
+        front_lead_t: lead,
+        front_mps_mean_rel_diff: mm,
+        front,
+        height,
+    })
+}
+
+/// Run every variant and write report.md, summary.csv and two SVG figures into `out`.
+pub fn dambreak_report(
+    scene_path: &Path,
+    data: &Path,
+    out: &Path,
+    quiet: bool,
+    command: &str,
+) -> Result<Vec<DamBreakResult>, String> {
+    std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
+    let dim = Scene::from_file(scene_path).map_err(|e| e.to_string())?.dim;
+    let mut results = Vec::new();
+    for (k, (label, d, kern)) in variants().into_iter().enumerate() {
+        let work = out.join(format!("run-{k}"));
+        let r = dambreak_variant(scene_path, data, &label, d, kern, &work)?;
+        if !quiet {
+            eprintln!(
+                "{label}: front error mean {:.1} % max {:.1} %, height error mean {:.1} % max {:.1} %, {:.1} s",
+                100.0 * r.front_mean_rel_error, 100.0 * r.front_max_rel_error, 100.0 * r.height_mean_rel_error, 100.0 * r.height_max_rel_error, r.wall_seconds
+            );
+        }
+        let _ = std::fs::remove_dir_all(&work);
+        results.push(r);
+    }
+    let t2 = read_reference(&data.join("martin_moyce_1952_table2_surge_front_n2_2_a2.25in.csv"))?;
+    let t6 =
+        read_reference(&data.join("martin_moyce_1952_table6_residual_height_n2_2_a2.25in.csv"))?;
+    let mut fs = vec![Series {
+        label: "Martin & Moyce Table 2".into(),
+        points: t2.clone(),
+        markers: true,
+        colour: "black".into(),
+    }];
+    let mut hs = vec![Series {
+        label: "Martin & Moyce Table 6".into(),
+        points: t6,
+        markers: true,
+        colour: "black".into(),
+    }];
+    for (k, r) in results.iter().enumerate() {
+        fs.push(Series {
+            label: r.variant.clone(),
+            points: r.front.iter().copied().filter(|p| p.0 <= 3.6).collect(),
+            markers: false,
+            colour: plot::colour(k),
+        });
+        hs.push(Series {
+            label: r.variant.clone(),
+            points: r.height.iter().copied().filter(|p| p.0 <= 7.6).collect(),
+            markers: false,
+            colour: plot::colour(k),
+        });
+    }
+    let w = |name: &str, svg: String| {
+        crate::io::atomic::write_atomic(&out.join(name), svg.as_bytes()).map_err(|e| e.to_string())
+    };
+    w(
+        "front.svg",
+        plot::chart(
+            &format!("Dam break {dim}D: surge front"),
+            "T = t sqrt(2g/a) (-)",
+            "Z = x_front / a (-)",
+            &fs,
+        ),
+    )?;
+    w(
+        "height.svg",
+        plot::chart(
+            &format!("Dam break {dim}D: residual column at the back wall"),
+            "tau = t sqrt(g/a) (-)",
+            "H = eta / (2a) (-)",
+            &hs,
+        ),
+    )?;
+    let mut csv = String::from("variant,dx,particles,fluid_particles,steps,wall_seconds,status,front_mean_rel_error,front_max_rel_error,front_lead_t,front_mps_mean_rel_diff,height_mean_rel_error,height_max_rel_error,max_volume_drift\n");
+    let mut md = String::new();
+    use std::fmt::Write;
+    let _ = writeln!(
+        md,
+        "# Dam break in a box, {dim}D, against Martin & Moyce (1952)\n"
+    );
+    let _ = writeln!(
+        md,
+        "Scene `{}` (column a = 2.25 in, height 2a, dx = a/{:.0}); reproduce with `{command}`.\n",
+        scene_path.display(),
+        MM_A / results[0].dx
+    );
+    let _ = writeln!(md, "Front: Z = x_front/a (largest x of the fluid particles) against T = t sqrt(2g/a), Table 2, for Z > 1.2 (a particle front is meaningful there) and T <= 3. Height: H = eta/(2a) on a gauge 3 dx off the back wall (the tool's wall-gauge convention) against tau = t sqrt(g/a), Table 6, tau <= 3. Errors are relative, at the table's times (linear interpolation of the run). Lead: the mean of T_table - T_run at the table's front positions. MPS: the mean relative difference of the front from Koshizuka & Oka's (1996) MPS simulation of the same instantaneous release (digitized; a numerical reference, not an experiment).\n");
+    let _ = writeln!(md, "| variant | particles | steps | wall time (s) | front error mean / max | lead in T | front vs MPS | height error mean / max | volume drift | status |");
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|");
+    for r in &results {
+        let _ = writeln!(
+            csv,
+            "\"{}\",{},{},{},{},{:.3},{},{:.5},{:.5},{:.4},{:.5},{:.5},{:.5},{:.3e}",
+            r.variant,
+            r.dx,
+            r.particles,
+            r.fluid_particles,
+            r.steps,
+            r.wall_seconds,
+            r.status,
+            r.front_mean_rel_error,
+            r.front_max_rel_error,
+            r.front_lead_t,
+            r.front_mps_mean_rel_diff,
+            r.height_mean_rel_error,
+            r.height_max_rel_error,
+            r.max_volume_drift
+        );
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {:.1} | {:.1} % / {:.1} % | {:.2} | {:.1} % | {:.1} % / {:.1} % | {:.1e} | {} |",
+            r.variant,
+            r.particles,
+            r.steps,
+            r.wall_seconds,
+            100.0 * r.front_mean_rel_error,
+            100.0 * r.front_max_rel_error,
+            r.front_lead_t,
+            100.0 * r.front_mps_mean_rel_diff,
+            100.0 * r.height_mean_rel_error,
+            100.0 * r.height_max_rel_error,
+            r.max_volume_drift,
+            r.status
+        );
+    }
+    for r in results.iter().filter(|r| r.failure.is_some()) {
+        let _ = writeln!(
+            md,
+            "\n`{}` stopped: {} (its errors are over the times it reached).",
+            r.variant,
+            r.failure.clone().unwrap_or_default()
+        );
+    }
+    // how far each front moves over the table's first interval, where the experiment lags
+    let (t0, t1) = match t2.as_slice() {
+        [a, b, ..] => (*a, *b),
+        _ => return Err("Martin & Moyce Table 2 has fewer than two rows".into()),
+    };
+    let run_dz = match (
+        interpolate(&results[0].front, t0.0),
+        interpolate(&results[0].front, t1.0),
+    ) {
+        (Some(a), Some(b)) => format!("{:.2} a", b - a),
+        _ => "-".into(),
+    };
+    let _ = writeln!(md, "\n![front](front.svg)\n\n![height](height.svg)\n\nReference scatter between transcriptions of Martin & Moyce is 1-3 % (designs/validation/data, shared README). The run releases the column instantly on a frictionless-in-effect floor (water's viscosity, no turbulence model); the experiment's front lags that from T ~ {:.2} on (it moves {:.2} a between T = {:.2} and {:.2}, the {} run {run_dz}) and keeps about the same speed afterwards; compare the column against the MPS simulation of the same idealised release. The curves of every run: `curves-K.csv`, K the row of the table from 0.", t0.0, t1.1 - t0.1, t0.0, t1.0, results[0].variant);
+    for (k, r) in results.iter().enumerate() {
+        let mut c = String::from("T,Z,tau,H\n");
+        for (f, h) in r.front.iter().zip(&r.height) {
+            let _ = writeln!(c, "{:.5},{:.5},{:.5},{:.5}", f.0, f.1, h.0, h.1);
+        }
+        crate::io::atomic::write_atomic(&out.join(format!("curves-{k}.csv")), c.as_bytes())
+            .map_err(|e| e.to_string())?;
+    }
+    crate::io::atomic::write_atomic(&out.join("summary.csv"), csv.as_bytes())
+        .map_err(|e| e.to_string())?;
+    crate::io::atomic::write_atomic(&out.join("report.md"), md.as_bytes())
+        .map_err(|e| e.to_string())?;
+    Ok(results)
+}
