@@ -3,9 +3,9 @@
 //! density pass and the interaction (force) loop. Run: `cargo bench --bench solver`.
 
 use criterion::{criterion_group, criterion_main, Criterion};
+use sloshing_opt::sph::solver::Simulation;
 use sloshing_opt::tank::design::Design;
 use sloshing_opt::tank::generator::generate;
-use sloshing_opt::sph::solver::Simulation;
 
 fn setup() -> Simulation<3> {
     let d = Design::from_toml(

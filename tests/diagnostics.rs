@@ -1,10 +1,10 @@
 //! Instabilities are diagnosed with the time, the particle and the quantity.
 
 use nalgebra::SVector;
-use sloshing_opt::tank::design::Design;
-use sloshing_opt::tank::generator::generate;
 use sloshing_opt::sph::particles::Kind;
 use sloshing_opt::sph::solver::{Plane, Simulation};
+use sloshing_opt::tank::design::Design;
+use sloshing_opt::tank::generator::generate;
 
 fn tank() -> sloshing_opt::tank::generator::Setup<2> {
     let d = Design::from_toml(

@@ -3,13 +3,13 @@
 //! acceleration and the free sloshing period.
 
 use nalgebra::SVector;
-use sloshing_opt::tank::design::Design;
 use sloshing_opt::sph::equations::Tait;
-use sloshing_opt::tank::eval::{run_design, RunOptions};
-use sloshing_opt::tank::generator::generate;
 use sloshing_opt::sph::kernel::KernelKind;
 use sloshing_opt::sph::particles::{group, Kind, Particles};
 use sloshing_opt::sph::solver::{BodyForce, DensityMethod, Repulsion, SimParams, Simulation};
+use sloshing_opt::tank::design::Design;
+use sloshing_opt::tank::eval::{run_design, RunOptions};
+use sloshing_opt::tank::generator::generate;
 
 fn free_params(density: DensityMethod) -> SimParams<2> {
     let dx = 0.005;

@@ -3,8 +3,8 @@
 //! Exit codes: 0 success; 1 the simulation went unstable (results with `status: unstable` are
 //! still written); 2 bad input (design file, options); 3 writing results failed.
 
-use crate::tank::design::Design;
 use crate::sph::run::Progress;
+use crate::tank::design::Design;
 use crate::tank::eval::{self, EvalError, RunOptions};
 use clap::{Parser, Subcommand};
 
@@ -13,9 +13,9 @@ mod studies;
 mod tank;
 
 use scene::{kfile_cmd, run_cmd};
+use std::path::{Path, PathBuf};
 use studies::{bench_cmd, convergence_cmd, stability_cmd, validate_cmd};
 use tank::{eval_cmd, export_cmd, search_cmd};
-use std::path::{Path, PathBuf};
 
 /// Exit code: success.
 pub const EXIT_OK: i32 = 0;

@@ -138,7 +138,10 @@ pub(super) fn convergence_cmd(args: &ConvergenceArgs) -> i32 {
 pub(super) fn bench_cmd(args: &BenchArgs) -> i32 {
     let cases: Vec<String> = match &args.case {
         Some(c) => vec![c.clone()],
-        None => crate::studies::bench::CASES.iter().map(|s| s.to_string()).collect(),
+        None => crate::studies::bench::CASES
+            .iter()
+            .map(|s| s.to_string())
+            .collect(),
     };
     let mut out = Vec::new();
     for c in &cases {

@@ -16,6 +16,11 @@ pub fn sci<const P: usize, S: Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Err
     s.collect_str(&format_args!("{v:.P$e}"))
 }
 
+/// Serialise a number in Rust's shortest scientific notation (`{:e}`: `4.2e-3`).
+pub fn exp<S: Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {
+    s.collect_str(&format_args!("{v:e}"))
+}
+
 /// Serialise a number as Rust's `Display` writes it (the shortest text that reads back to the
 /// same number: `2`, `0.1`, `NaN`).
 pub fn display<S: Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {
@@ -40,14 +45,20 @@ pub fn to_bytes<T: Serialize + Default>(rows: &[T]) -> std::io::Result<Vec<u8>> 
     let mut w = csv::Writer::from_writer(Vec::new());
     if rows.is_empty() {
         w.serialize(T::default()).map_err(csv_err)?;
-        let all = w.into_inner().map_err(|e| std::io::Error::other(e.to_string()))?;
-        let end = all.iter().position(|&b| b == b'\n').map_or(all.len(), |i| i + 1);
+        let all = w
+            .into_inner()
+            .map_err(|e| std::io::Error::other(e.to_string()))?;
+        let end = all
+            .iter()
+            .position(|&b| b == b'\n')
+            .map_or(all.len(), |i| i + 1);
         return Ok(all[..end].to_vec());
     }
     for r in rows {
         w.serialize(r).map_err(csv_err)?;
     }
-    w.into_inner().map_err(|e| std::io::Error::other(e.to_string()))
+    w.into_inner()
+        .map_err(|e| std::io::Error::other(e.to_string()))
 }
 
 /// Write `rows` to `path` atomically (see [`to_bytes`]).
@@ -73,7 +84,8 @@ impl Table {
         for r in &self.rows {
             w.write_record(r).map_err(csv_err)?;
         }
-        w.into_inner().map_err(|e| std::io::Error::other(e.to_string()))
+        w.into_inner()
+            .map_err(|e| std::io::Error::other(e.to_string()))
     }
 
     /// Write the table to `path` atomically.
@@ -83,7 +95,21 @@ impl Table {
 
     /// Read a CSV file with a header line; every row must have the header's length.
     pub fn read(path: &Path) -> Result<Table, String> {
-        let mut r = csv::Reader::from_path(path).map_err(|e| format!("{}: {e}", path.display()))?;
+        Table::read_with(path, csv::ReaderBuilder::new())
+    }
+
+    /// Read a reference data file: lines starting with `#` are comments (provenance), fields
+    /// are trimmed.
+    pub fn read_commented(path: &Path) -> Result<Table, String> {
+        let mut b = csv::ReaderBuilder::new();
+        b.comment(Some(b'#')).trim(csv::Trim::All);
+        Table::read_with(path, b)
+    }
+
+    fn read_with(path: &Path, builder: csv::ReaderBuilder) -> Result<Table, String> {
+        let mut r = builder
+            .from_path(path)
+            .map_err(|e| format!("{}: {e}", path.display()))?;
         let header = r
             .headers()
             .map_err(|e| format!("{}: {e}", path.display()))?
@@ -96,6 +122,29 @@ impl Table {
             rows.push(rec.iter().map(String::from).collect());
         }
         Ok(Table { header, rows })
+    }
+
+    /// Column `col` of every row as numbers (an empty cell is NaN); an error names the file,
+    /// the line and the cell.
+    pub fn numbers(&self, col: usize, file: &Path) -> Result<Vec<f64>, String> {
+        self.rows
+            .iter()
+            .enumerate()
+            .map(|(n, r)| {
+                let cell = r.get(col).map(String::as_str).unwrap_or("");
+                if cell.is_empty() {
+                    return Ok(f64::NAN);
+                }
+                cell.parse().map_err(|_| {
+                    format!(
+                        "{}: data row {}: '{cell}' in column '{}' is not a number",
+                        file.display(),
+                        n + 1,
+                        self.header.get(col).map(String::as_str).unwrap_or("?")
+                    )
+                })
+            })
+            .collect()
     }
 
     /// The index of column `name`, or an error naming the file and the columns it has.

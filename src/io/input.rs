@@ -100,4 +100,3 @@ fn key_at(text: &str, pos: usize) -> String {
         None => key.to_string(),
     }
 }
-

@@ -80,68 +80,98 @@ fn log_ticks(lo: f64, hi: f64) -> Vec<f64> {
     out
 }
 
-fn chart_axes(
-    title: &str,
-    x_label: &str,
-    y_label: &str,
-    series: &[Series],
-    log: [bool; 2],
-) -> String {
-    let tf = |v: f64, lg: bool| if lg { v.log10() } else { v };
-    let series: Vec<Series> = series
-        .iter()
-        .map(|s| Series {
-            points: s
-                .points
-                .iter()
-                .filter(|p| (!log[0] || p.0 > 0.0) && (!log[1] || p.1 > 0.0))
-                .map(|p| (tf(p.0, log[0]), tf(p.1, log[1])))
-                .collect(),
-            ..s.clone()
-        })
-        .collect();
-    let series = &series[..];
-    // the legend column grows with the longest label (about 6.5 px per character at 12 px)
-    let longest = series
-        .iter()
-        .map(|s| s.label.chars().count())
-        .max()
-        .unwrap_or(0);
-    let mr = (6.5 * longest as f64 + 50.0).max(200.0);
-    let (w, h) = (520.0 + mr, 440.0);
-    let (ml, mt, mb) = (80.0, 40.0, 60.0);
-    let pts = series
-        .iter()
-        .flat_map(|s| s.points.iter())
-        .filter(|p| p.0.is_finite() && p.1.is_finite());
-    let (mut x0, mut x1, mut y0, mut y1) = (
-        f64::INFINITY,
-        f64::NEG_INFINITY,
-        f64::INFINITY,
-        f64::NEG_INFINITY,
-    );
-    for &(x, y) in pts {
-        x0 = x0.min(x);
-        x1 = x1.max(x);
-        y0 = y0.min(y);
-        y1 = y1.max(y);
+/// The plot area of a chart in pixels and the data range it shows.
+struct Frame {
+    w: f64,
+    h: f64,
+    ml: f64,
+    mt: f64,
+    pw: f64,
+    ph: f64,
+    x0: f64,
+    x1: f64,
+    y0: f64,
+    y1: f64,
+}
+
+impl Frame {
+    /// The frame of `series` (already in plot coordinates): the legend column grows with the
+    /// longest label (about 6.5 px per character at 12 px); y gets a 5 % margin.
+    fn of(series: &[Series]) -> Frame {
+        let longest = series
+            .iter()
+            .map(|s| s.label.chars().count())
+            .max()
+            .unwrap_or(0);
+        let mr = (6.5 * longest as f64 + 50.0).max(200.0);
+        let (w, h) = (520.0 + mr, 440.0);
+        let (ml, mt, mb) = (80.0, 40.0, 60.0);
+        let pts = series
+            .iter()
+            .flat_map(|s| s.points.iter())
+            .filter(|p| p.0.is_finite() && p.1.is_finite());
+        let (mut x0, mut x1, mut y0, mut y1) = (
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        );
+        for &(x, y) in pts {
+            x0 = x0.min(x);
+            x1 = x1.max(x);
+            y0 = y0.min(y);
+            y1 = y1.max(y);
+        }
+        if !x0.is_finite() {
+            (x0, x1, y0, y1) = (0.0, 1.0, 0.0, 1.0);
+        }
+        if x1 - x0 < 1e-12 {
+            x1 = x0 + 1.0;
+        }
+        if y1 - y0 < 1e-12 {
+            y1 = y0 + 1.0;
+        }
+        let pad = 0.05 * (y1 - y0);
+        Frame {
+            w,
+            h,
+            ml,
+            mt,
+            pw: w - ml - mr,
+            ph: h - mt - mb,
+            x0,
+            x1,
+            y0: y0 - pad,
+            y1: y1 + pad,
+        }
     }
-    if !x0.is_finite() {
-        (x0, x1, y0, y1) = (0.0, 1.0, 0.0, 1.0);
+
+    fn sx(&self, x: f64) -> f64 {
+        self.ml + (x - self.x0) / (self.x1 - self.x0) * self.pw
     }
-    if x1 - x0 < 1e-12 {
-        x1 = x0 + 1.0;
+
+    fn sy(&self, y: f64) -> f64 {
+        self.mt + self.ph - (y - self.y0) / (self.y1 - self.y0) * self.ph
     }
-    if y1 - y0 < 1e-12 {
-        y1 = y0 + 1.0;
-    }
-    let pad = 0.05 * (y1 - y0);
-    let (y0, y1) = (y0 - pad, y1 + pad);
-    let pw = w - ml - mr;
-    let ph = h - mt - mb;
-    let sx = |x: f64| ml + (x - x0) / (x1 - x0) * pw;
-    let sy = |y: f64| mt + ph - (y - y0) / (y1 - y0) * ph;
-    let mut s = String::new();
+}
+
+/// The background, the title, the frame, the grid with its tick labels and the axis labels.
+fn axes(s: &mut String, f: &Frame, title: &str, labels: [&str; 2], log: [bool; 2]) {
+    let Frame {
+        w,
+        h,
+        ml,
+        mt,
+        pw,
+        ph,
+        x0,
+        x1,
+        y0,
+        y1,
+    } = *f;
+    let (x_label, y_label) = (labels[0], labels[1]);
+    let sx = |x: f64| f.sx(x);
+    let sy = |y: f64| f.sy(y);
     let _ = writeln!(
         s,
         r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" viewBox="0 0 {w} {h}" font-family="sans-serif" font-size="12">"#
@@ -209,6 +239,13 @@ fn chart_axes(
         mt + ph / 2.0,
         escape(y_label)
     );
+}
+
+/// The curves or markers of every series and the legend.
+fn draw_series(s: &mut String, f: &Frame, series: &[Series]) {
+    let (ml, mt, pw) = (f.ml, f.mt, f.pw);
+    let sx = |x: f64| f.sx(x);
+    let sy = |y: f64| f.sy(y);
     for (k, se) in series.iter().enumerate() {
         let pts: Vec<(f64, f64)> = se
             .points
@@ -265,6 +302,32 @@ fn chart_axes(
             escape(&se.label)
         );
     }
+}
+
+fn chart_axes(
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    series: &[Series],
+    log: [bool; 2],
+) -> String {
+    let tf = |v: f64, lg: bool| if lg { v.log10() } else { v };
+    let series: Vec<Series> = series
+        .iter()
+        .map(|s| Series {
+            points: s
+                .points
+                .iter()
+                .filter(|p| (!log[0] || p.0 > 0.0) && (!log[1] || p.1 > 0.0))
+                .map(|p| (tf(p.0, log[0]), tf(p.1, log[1])))
+                .collect(),
+            ..s.clone()
+        })
+        .collect();
+    let frame = Frame::of(&series);
+    let mut s = String::new();
+    axes(&mut s, &frame, title, [x_label, y_label], log);
+    draw_series(&mut s, &frame, &series);
     s.push_str("</svg>\n");
     s
 }

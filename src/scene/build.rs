@@ -206,7 +206,8 @@ impl<const D: usize> Builder<D> {
             SVector::zeros()
         };
         for_each_lattice_point(lo, 0, counts, self.dx, |x| {
-            self.particles.push(x, vel, self.rho0, self.rho0 * self.vol, kind, g)
+            self.particles
+                .push(x, vel, self.rho0, self.rho0 * self.vol, kind, g)
         });
         Ok(())
     }
@@ -263,7 +264,8 @@ impl<const D: usize> Builder<D> {
         // scene or a keyword file) keeps only its part on the liquid's side
         for_each_lattice_point(c, -m, [2 * m as usize; D], self.dx, |x| {
             if (x - c).norm() <= b.radius && self.symmetry.iter().all(|p| p.distance(&x) > 0.0) {
-                self.particles.push(x, vel, self.rho0, self.rho0 * self.vol, kind, g);
+                self.particles
+                    .push(x, vel, self.rho0, self.rho0 * self.vol, kind, g);
             }
         });
         Ok(())
@@ -337,7 +339,14 @@ impl<const D: usize> Builder<D> {
                     (1, 3) => y,
                     _ => q[1],
                 });
-                self.particles.push(x, SVector::zeros(), self.rho0, self.rho0 * self.vol, kind, g);
+                self.particles.push(
+                    x,
+                    SVector::zeros(),
+                    self.rho0,
+                    self.rho0 * self.vol,
+                    kind,
+                    g,
+                );
             }
         }
         Ok(())
@@ -346,44 +355,44 @@ impl<const D: usize> Builder<D> {
 
 /// The reflective walls of a scene.
 fn walls<const D: usize>(scene: &Scene) -> Result<Vec<Wall<D>>, DesignError> {
-        let mut walls = Vec::new();
-        for (n, w) in scene.wall.iter().enumerate() {
-            let p = vecd::<D>(&format!("wall[{n}].point"), &w.point)?;
-            let nv = vecd::<D>(&format!("wall[{n}].normal"), &w.normal)?;
-            if nv.norm() == 0.0 {
-                return Err(key_err(
-                    &format!("wall[{n}].normal"),
-                    "a zero normal".into(),
-                ));
-            }
-            let damping = w.damping.unwrap_or(0.1);
-            if !(0.0..=1.0).contains(&damping) {
-                return Err(key_err(
-                    &format!("wall[{n}].damping"),
-                    format!("{damping}: a fraction in [0, 1]"),
-                ));
-            }
-            walls.push(Wall {
-                plane: Plane {
-                    point: p,
-                    normal: nv.normalize(),
-                },
-                damping,
-            });
+    let mut walls = Vec::new();
+    for (n, w) in scene.wall.iter().enumerate() {
+        let p = vecd::<D>(&format!("wall[{n}].point"), &w.point)?;
+        let nv = vecd::<D>(&format!("wall[{n}].normal"), &w.normal)?;
+        if nv.norm() == 0.0 {
+            return Err(key_err(
+                &format!("wall[{n}].normal"),
+                "a zero normal".into(),
+            ));
         }
+        let damping = w.damping.unwrap_or(0.1);
+        if !(0.0..=1.0).contains(&damping) {
+            return Err(key_err(
+                &format!("wall[{n}].damping"),
+                format!("{damping}: a fraction in [0, 1]"),
+            ));
+        }
+        walls.push(Wall {
+            plane: Plane {
+                point: p,
+                normal: nv.normalize(),
+            },
+            damping,
+        });
+    }
     Ok(walls)
 }
 
 /// The domain check of a scene.
 fn domain<const D: usize>(scene: &Scene, dx: f64) -> Result<Option<Domain<D>>, DesignError> {
     Ok(match &scene.domain {
-            Some(d) => Some(Domain {
-                lo: vecd::<D>("domain.min", &d.min)?,
-                hi: vecd::<D>("domain.max", &d.max)?,
-                tolerance: d.tolerance.unwrap_or(0.5 * dx),
-            }),
-            None => None,
-        })
+        Some(d) => Some(Domain {
+            lo: vecd::<D>("domain.min", &d.min)?,
+            hi: vecd::<D>("domain.max", &d.max)?,
+            tolerance: d.tolerance.unwrap_or(0.5 * dx),
+        }),
+        None => None,
+    })
 }
 
 impl Scene {

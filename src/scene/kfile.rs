@@ -210,69 +210,11 @@ impl Reader {
                     _ => deck_format,
                 };
                 if name.starts_with("INCLUDE_PATH") {
-                    // following lines are directories
-                    while k < raw.len() && !raw[k].starts_with('*') {
-                        let d = raw[k].trim();
-                        k += 1;
-                        if d.is_empty() || d.starts_with('$') {
-                            continue;
-                        }
-                        let base = path.parent().unwrap_or(Path::new("."));
-                        self.include_paths.push(if Path::new(d).is_absolute() {
-                            PathBuf::from(d)
-                        } else {
-                            base.join(d)
-                        });
-                    }
+                    self.include_path_lines(&raw, &mut k, path);
                     continue;
                 }
                 if name == "INCLUDE" {
-                    // the file name, continued with a trailing " +" on up to 3 lines
-                    let mut fname = String::new();
-                    let mut n = 0;
-                    let mut name_line = lineno;
-                    while k < raw.len() {
-                        let d = raw[k].trim_end_matches('\r');
-                        k += 1;
-                        if d.starts_with('$') {
-                            continue;
-                        }
-                        if d.starts_with('*') {
-                            k -= 1;
-                            break;
-                        }
-                        name_line = k;
-                        n += 1;
-                        if let Some(s) = d.strip_suffix(" +") {
-                            fname.push_str(s.trim_start());
-                            if n < 3 {
-                                continue;
-                            }
-                        } else {
-                            fname.push_str(d.trim());
-                        }
-                        break;
-                    }
-                    let fname = fname.trim().to_string();
-                    if fname.is_empty() {
-                        return Err(self.err(
-                            fid,
-                            lineno,
-                            "*INCLUDE without a file name on the next line",
-                        ));
-                    }
-                    let Some(p) = self.resolve(&fname, path) else {
-                        let mut dirs = vec![self.master_dir.display().to_string()];
-                        dirs.extend(self.include_paths.iter().map(|d| d.display().to_string()));
-                        return Err(self.err(
-                            fid,
-                            name_line,
-                            format!("*INCLUDE {fname}: file not found in {} (add the directory with *INCLUDE_PATH or include_paths)", dirs.join(", ")),
-                        ));
-                    };
-                    self.depth += 1;
-                    self.read(&p, block_format, false)?;
-                    self.depth -= 1;
+                    self.include(&raw, &mut k, (fid, lineno), path, block_format)?;
                     continue;
                 }
             }
@@ -284,6 +226,79 @@ impl Reader {
             });
         }
         Ok(deck_format)
+    }
+
+    /// *INCLUDE_PATH: the following lines (up to the next keyword) are directories.
+    fn include_path_lines(&mut self, raw: &[&str], k: &mut usize, path: &Path) {
+        // following lines are directories
+        while *k < raw.len() && !raw[*k].starts_with('*') {
+            let d = raw[*k].trim();
+            *k += 1;
+            if d.is_empty() || d.starts_with('$') {
+                continue;
+            }
+            let base = path.parent().unwrap_or(Path::new("."));
+            self.include_paths.push(if Path::new(d).is_absolute() {
+                PathBuf::from(d)
+            } else {
+                base.join(d)
+            });
+        }
+    }
+
+    /// *INCLUDE: the file name on the next line (continued with a trailing " +" on up to 3
+    /// lines), read in place with the block's format.
+    fn include(
+        &mut self,
+        raw: &[&str],
+        k: &mut usize,
+        (fid, lineno): (usize, usize),
+        path: &Path,
+        block_format: Format,
+    ) -> Result<(), KError> {
+        // the file name, continued with a trailing " +" on up to 3 lines
+        let mut fname = String::new();
+        let mut n = 0;
+        let mut name_line = lineno;
+        while *k < raw.len() {
+            let d = raw[*k].trim_end_matches('\r');
+            *k += 1;
+            if d.starts_with('$') {
+                continue;
+            }
+            if d.starts_with('*') {
+                *k -= 1;
+                break;
+            }
+            name_line = *k;
+            n += 1;
+            if let Some(s) = d.strip_suffix(" +") {
+                fname.push_str(s.trim_start());
+                if n < 3 {
+                    continue;
+                }
+            } else {
+                fname.push_str(d.trim());
+            }
+            break;
+        }
+        let fname = fname.trim().to_string();
+        if fname.is_empty() {
+            return Err(self.err(fid, lineno, "*INCLUDE without a file name on the next line"));
+        }
+        let Some(p) = self.resolve(&fname, path) else {
+            let mut dirs = vec![self.master_dir.display().to_string()];
+            dirs.extend(self.include_paths.iter().map(|d| d.display().to_string()));
+            return Err(self.err(
+                    fid,
+                    name_line,
+                    format!("*INCLUDE {fname}: file not found in {} (add the directory with *INCLUDE_PATH or include_paths)", dirs.join(", ")),
+                ));
+        };
+        self.depth += 1;
+        self.read(&p, block_format, false)?;
+        self.depth -= 1;
+        Ok(())
     }
 }
 
@@ -432,26 +447,78 @@ struct Elem {
     line: (usize, usize),
 }
 
+/// (file, line) of a line, for messages.
+fn loc(l: &Line) -> (usize, usize) {
+    (l.file, l.line)
+}
+
+/// A keyword and its data lines.
+struct Block<'a> {
+    r: &'a Reader,
+    /// the keyword as written, upper case (`SECTION_SPH_TITLE`)
+    name: String,
+    /// the keyword without `_TITLE`
+    base_name: String,
+    /// whether the keyword has a title line first
+    title: bool,
+    /// the keyword line
+    kl: &'a Line,
+    /// every line of the block
+    block: Vec<&'a Line>,
+    /// the non-blank lines of the block
+    data: Vec<&'a Line>,
+}
+
+impl Block<'_> {
+    fn e(&self, l: &Line, m: String) -> KError {
+        self.r.err(l.file, l.line, format!("*{}: {m}", self.name))
+    }
+
+    fn fields(&self, l: &Line, w: &[usize]) -> Result<Vec<Option<String>>, KError> {
+        split(l, w).map_err(|m| self.e(l, m))
+    }
+}
+
+/// What the keywords of a deck have given so far, before particles are joined with their nodes,
+/// parts, sections and materials.
+#[derive(Default)]
+struct Parser {
+    /// length, time and mass factors to SI
+    lf: f64,
+    tf: f64,
+    mf: f64,
+    out: KFile,
+    params: HashMap<String, f64>,
+    nodes: HashMap<i64, [f64; 3]>,
+    elems: Vec<Elem>,
+    /// section id -> (CSLH, HMIN, HMAX)
+    sections: HashMap<i64, (Option<f64>, f64, f64)>,
+    /// material id -> density (kg/m^3)
+    mats: HashMap<i64, f64>,
+    node_vel: Vec<(i64, [f64; 3])>,
+    box_vel: Vec<(i64, [f64; 3], (usize, usize))>,
+    boxes: HashMap<i64, [f64; 6]>,
+    /// curve id -> value at its first abscissa
+    curves: HashMap<i64, f64>,
+    load_z: Option<(i64, f64, (usize, usize))>,
+    /// messages given once
+    warned: HashMap<String, ()>,
+    mesh_gen: bool,
+}
+
+/// Group the lines into blocks (a keyword line and its data lines) and hand each to the parser.
 fn parse(r: Reader, units: Units) -> Result<KFile, KError> {
     let (lf, tf, mf) = units.factors();
-    let mut out = KFile {
-        files: r.files.clone(),
+    let mut p = Parser {
+        lf,
+        tf,
+        mf,
+        out: KFile {
+            files: r.files.clone(),
+            ..Default::default()
+        },
         ..Default::default()
     };
-    let mut params: HashMap<String, f64> = HashMap::new();
-    let mut nodes: HashMap<i64, [f64; 3]> = HashMap::new();
-    let mut elems: Vec<Elem> = Vec::new();
-    let mut sections: HashMap<i64, (Option<f64>, f64, f64)> = HashMap::new();
-    let mut mats: HashMap<i64, f64> = HashMap::new();
-    let mut node_vel: Vec<(i64, [f64; 3])> = Vec::new();
-    let mut box_vel: Vec<(i64, [f64; 3], (usize, usize))> = Vec::new();
-    let mut boxes: HashMap<i64, [f64; 6]> = HashMap::new();
-    let mut curves: HashMap<i64, f64> = HashMap::new();
-    let mut load_z: Option<(i64, f64, (usize, usize))> = None;
-    let mut warned: HashMap<String, ()> = HashMap::new();
-    let mut mesh_gen = false;
-
-    // group lines into blocks: a keyword line and its data lines
     let mut i = 0;
     let lines = &r.lines;
     while i < lines.len() {
@@ -460,7 +527,7 @@ fn parse(r: Reader, units: Units) -> Result<KFile, KError> {
         let Some(rest) = kl.text.strip_prefix('*') else {
             // data before the first keyword (not after *KEYWORD, which is dropped): ignore blanks
             if !kl.text.trim().is_empty() {
-                out.warnings.push(format!(
+                p.out.warnings.push(format!(
                     "{}:{}: data line outside any keyword ignored",
                     r.files[kl.file].display(),
                     kl.line
@@ -477,452 +544,537 @@ fn parse(r: Reader, units: Units) -> Result<KFile, KError> {
         while i < lines.len() && !lines[i].text.starts_with('*') {
             i += 1;
         }
-        // data lines of the block; blank lines inside cards are skipped except where a heading
-        // line is expected (handled by `heading_first`)
+        // blank lines inside cards are skipped except where a heading line is expected
         let block: Vec<&Line> = lines[start..i].iter().collect();
-        let loc = |l: &Line| (l.file, l.line);
-        let e = |l: &Line, m: String| r.err(l.file, l.line, format!("*{name}: {m}"));
-        let title = name.ends_with("_TITLE");
-        let base_name = name.trim_end_matches("_TITLE").to_string();
-        let data: Vec<&Line> = block
+        let data = block
             .iter()
             .copied()
             .filter(|l| !l.text.trim().is_empty())
             .collect();
-        let fields = |l: &Line, w: &[usize]| split(l, w).map_err(|m| e(l, m));
-        match base_name.as_str() {
+        let b = Block {
+            r: &r,
+            title: name.ends_with("_TITLE"),
+            base_name: name.trim_end_matches("_TITLE").to_string(),
+            name,
+            kl,
+            block,
+            data,
+        };
+        p.keyword(&b)?;
+    }
+    p.finish(&r)
+}
+
+impl Parser {
+    fn keyword(&mut self, b: &Block) -> Result<(), KError> {
+        match b.base_name.as_str() {
             "TITLE" => {}
-            "PARAMETER" => {
-                for l in &data {
-                    let f = fields(l, &[10, 10, 10, 10, 10, 10, 10, 10])?;
-                    for pair in f.chunks(2) {
-                        let Some(n) = pair[0].as_deref() else {
-                            continue;
-                        };
-                        // the type letter is the first character (a mutated or non-ASCII
-                        // file may start with a multi-byte one: split on a char boundary)
-                        let k = n.chars().next().map_or(0, char::len_utf8);
-                        let (ty, nm) = n.split_at(k);
-                        let nm = nm.trim().to_string();
-                        let v = pair.get(1).cloned().flatten().unwrap_or_default();
-                        match ty.to_ascii_uppercase().as_str() {
-                            "R" | "I" => {
-                                let x = real(&v, &params)
-                                    .map_err(|m| e(l, format!("parameter {nm}: {m}")))?;
-                                params.insert(nm, x);
-                            }
-                            "C" => {
-                                warned.entry(format!("*PARAMETER C {nm}")).or_insert_with(|| {
-                                    out.warnings.push(format!("{}:{}: *PARAMETER {nm}: character parameters are not used", r.files[l.file].display(), l.line));
-                                });
-                            }
-                            _ => {
-                                return Err(e(
-                                    l,
-                                    format!(
-                                    "parameter '{n}': the name must start with its type R, I or C"
-                                ),
-                                ))
-                            }
-                        }
+            "PARAMETER" => self.parameter(b)?,
+            "NODE" => self.node(b)?,
+            "ELEMENT_SPH" | "ELEMENT_SPH_VOLUME" => self.element_sph(b)?,
+            "PART" => self.part(b)?,
+            "SECTION_SPH" => self.section_sph(b)?,
+            "MAT_NULL" | "MAT_009" => self.material(b)?,
+            "BOUNDARY_SPH_SYMMETRY_PLANE" => self.symmetry_plane(b)?,
+            "INITIAL_VELOCITY_NODE" => self.initial_velocity_node(b)?,
+            "INITIAL_VELOCITY" => self.initial_velocity(b)?,
+            "DEFINE_BOX" => self.define_box(b)?,
+            "LOAD_BODY_Z" => self.load_body_z(b)?,
+            "DEFINE_CURVE" => self.define_curve(b)?,
+            n if n.starts_with("DEFINE_SPH_MESH") => self.mesh_generator(b),
+            _ => self.unused(b),
+        }
+        Ok(())
+    }
+
+    fn parameter(&mut self, b: &Block) -> Result<(), KError> {
+        for l in &b.data {
+            let f = b.fields(l, &[10, 10, 10, 10, 10, 10, 10, 10])?;
+            for pair in f.chunks(2) {
+                let Some(n) = pair[0].as_deref() else {
+                    continue;
+                };
+                // the type letter is the first character (a mutated or non-ASCII
+                // file may start with a multi-byte one: split on a char boundary)
+                let k = n.chars().next().map_or(0, char::len_utf8);
+                let (ty, nm) = n.split_at(k);
+                let nm = nm.trim().to_string();
+                let v = pair.get(1).cloned().flatten().unwrap_or_default();
+                match ty.to_ascii_uppercase().as_str() {
+                    "R" | "I" => {
+                        let x = real(&v, &self.params)
+                            .map_err(|m| b.e(l, format!("parameter {nm}: {m}")))?;
+                        self.params.insert(nm, x);
                     }
-                }
-            }
-            "NODE" => {
-                for l in &data {
-                    let f = fields(l, &[8, 16, 16, 16, 8, 8])?;
-                    let Some(id) = f.first().cloned().flatten() else {
-                        continue;
-                    };
-                    let id = int(&id, &params).map_err(|m| e(l, format!("NID: {m}")))?;
-                    let mut x = [0.0; 3];
-                    for a in 0..3 {
-                        if let Some(Some(s)) = f.get(1 + a) {
-                            x[a] = real(s, &params)
-                                .map_err(|m| e(l, format!("{}: {m}", ["X", "Y", "Z"][a])))?
-                                * lf;
-                        }
+                    "C" => {
+                        self.warned
+                            .entry(format!("*PARAMETER C {nm}"))
+                            .or_insert_with(|| {
+                                self.out.warnings.push(format!(
+                                    "{}:{}: *PARAMETER {nm}: character parameters are not used",
+                                    b.r.files[l.file].display(),
+                                    l.line
+                                ));
+                            });
                     }
-                    nodes.insert(id, x);
-                }
-            }
-            "ELEMENT_SPH" | "ELEMENT_SPH_VOLUME" => {
-                let vol = base_name.ends_with("VOLUME");
-                for l in &data {
-                    let f = fields(l, &[8, 8, 16, 10])?;
-                    let Some(id) = f.first().cloned().flatten() else {
-                        continue;
-                    };
-                    let nid = int(&id, &params).map_err(|m| e(l, format!("NID: {m}")))?;
-                    let pid = opt_int(&f, 1, &params)
-                        .map_err(|m| e(l, format!("PID: {m}")))?
-                        .unwrap_or(0);
-                    let mass = opt_real(&f, 2, &params)
-                        .map_err(|m| e(l, format!("MASS: {m}")))?
-                        .unwrap_or(0.0);
-                    let nend = opt_int(&f, 3, &params)
-                        .map_err(|m| e(l, format!("NEND: {m}")))?
-                        .unwrap_or(0);
-                    let last = if nend > nid { nend } else { nid };
-                    if last - nid > 50_000_000 {
-                        return Err(e(
+                    _ => {
+                        return Err(b.e(
                             l,
-                            format!("NEND = {nend} generates more than 5e7 particles"),
-                        ));
-                    }
-                    for n in nid..=last {
-                        elems.push(Elem {
-                            nid: n,
-                            pid,
-                            mass: mass.abs(),
-                            is_volume: vol || mass < 0.0,
-                            line: loc(l),
-                        });
+                            format!("parameter '{n}': the name must start with its type R, I or C"),
+                        ))
                     }
                 }
             }
-            "PART" => {
-                // heading line, then the card; repeated pairs allowed
-                let mut blk = block.clone();
-                while blk.last().is_some_and(|l| l.text.trim().is_empty()) {
-                    blk.pop();
-                }
-                let block = blk;
-                let mut k = 0;
-                while k < block.len() {
-                    let heading = block[k].text.trim().to_string();
-                    let Some(card) = block.get(k + 1) else {
-                        return Err(e(
-                            block[k],
-                            "a *PART needs a heading line and a card (PID SECID MID ...)".into(),
-                        ));
-                    };
-                    let f = fields(card, &[10, 10, 10, 10, 10, 10, 10, 10])?;
-                    let g = |j: usize| -> Result<i64, KError> {
-                        opt_int(&f, j, &params)
-                            .map(|v| v.unwrap_or(0))
-                            .map_err(|m| e(card, m))
-                    };
-                    let pid = g(0)?;
-                    out.parts.insert(
-                        pid,
-                        KPart {
-                            heading,
-                            secid: g(1)?,
-                            mid: g(2)?,
-                            ..Default::default()
-                        },
-                    );
-                    k += 2;
+        }
+        Ok(())
+    }
+
+    fn node(&mut self, b: &Block) -> Result<(), KError> {
+        for l in &b.data {
+            let f = b.fields(l, &[8, 16, 16, 16, 8, 8])?;
+            let Some(id) = f.first().cloned().flatten() else {
+                continue;
+            };
+            let id = int(&id, &self.params).map_err(|m| b.e(l, format!("NID: {m}")))?;
+            let mut x = [0.0; 3];
+            for a in 0..3 {
+                if let Some(Some(s)) = f.get(1 + a) {
+                    x[a] = real(s, &self.params)
+                        .map_err(|m| b.e(l, format!("{}: {m}", ["X", "Y", "Z"][a])))?
+                        * self.lf;
                 }
             }
-            "SECTION_SPH" => {
-                let cards: Vec<&Line> = if title {
-                    block.iter().skip(1).copied().collect()
-                } else {
-                    data.clone()
-                };
-                for l in cards.iter().filter(|l| !l.text.trim().is_empty()) {
-                    let f = fields(l, &[10, 10, 10, 10, 10, 10, 10, 10])?;
-                    let gv = |j: usize| -> Result<Option<f64>, KError> {
-                        opt_real(&f, j, &params).map_err(|m| e(l, m))
-                    };
-                    let Some(secid) = gv(0)? else { continue };
-                    // 0 means the default for CSLH/HMIN/HMAX (Workbench writes 0 everywhere)
-                    let cslh = gv(1)?.filter(|&v| v != 0.0);
-                    let hmin = gv(2)?.filter(|&v| v != 0.0).unwrap_or(0.2);
-                    let hmax = gv(3)?.filter(|&v| v != 0.0).unwrap_or(2.0);
-                    if gv(1)? == Some(0.0) {
-                        out.warnings.push(format!(
-                            "{}:{}: *SECTION_SPH {}: CSLH = 0 read as the default 1.2",
-                            r.files[l.file].display(),
-                            l.line,
-                            secid
-                        ));
-                    }
-                    sections.insert(secid as i64, (cslh, hmin, hmax));
-                }
-            }
-            "MAT_NULL" | "MAT_009" => {
-                let cards: Vec<&Line> = if title {
-                    block.iter().skip(1).copied().collect()
-                } else {
-                    data.clone()
-                };
-                if let Some(l) = cards.iter().find(|l| !l.text.trim().is_empty()) {
-                    let f = fields(l, &[10, 10, 10, 10, 10, 10, 10, 10])?;
-                    let mid = opt_int(&f, 0, &params).map_err(|m| e(l, m))?.unwrap_or(0);
-                    let ro = opt_real(&f, 1, &params).map_err(|m| e(l, m))?;
-                    if let Some(ro) = ro {
-                        mats.insert(mid, ro * mf / (lf * lf * lf));
-                    }
-                }
-            }
-            "BOUNDARY_SPH_SYMMETRY_PLANE" => {
-                for l in &data {
-                    let f = fields(l, &[10, 10, 10, 10, 10, 10])?;
-                    let mut v = [0.0; 6];
-                    for (j, x) in v.iter_mut().enumerate() {
-                        if let Some(Some(s)) = f.get(j) {
-                            *x = real(s, &params).map_err(|m| e(l, m))?;
-                        }
-                    }
-                    let n = [v[3] - v[0], v[4] - v[1], v[5] - v[2]];
-                    let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
-                    if len == 0.0 {
-                        return Err(e(
-                            l,
-                            "the tail (VTX, VTY, VTZ) and head (VHX, VHY, VHZ) coincide: no normal"
-                                .into(),
-                        ));
-                    }
-                    out.symmetry_planes.push((
-                        [v[0] * lf, v[1] * lf, v[2] * lf],
-                        [n[0] / len, n[1] / len, n[2] / len],
-                    ));
-                }
-            }
-            "INITIAL_VELOCITY_NODE" => {
-                for l in &data {
-                    let f = fields(l, &[10, 10, 10, 10, 10, 10, 10, 10])?;
-                    let Some(id) = f.first().cloned().flatten() else {
-                        continue;
-                    };
-                    let nid = int(&id, &params).map_err(|m| e(l, m))?;
-                    let mut v = [0.0; 3];
-                    for a in 0..3 {
-                        if let Some(Some(s)) = f.get(1 + a) {
-                            v[a] = real(s, &params).map_err(|m| e(l, m))? * lf / tf;
-                        }
-                    }
-                    node_vel.push((nid, v));
-                }
-            }
-            "INITIAL_VELOCITY" => {
-                if data.len() < 2 {
-                    return Err(r.err(
-                        kl.file,
-                        kl.line,
-                        "*INITIAL_VELOCITY needs card 1 (NSID NSIDEX BOXID) and card 2 (VX VY VZ)",
-                    ));
-                }
-                let f1 = fields(data[0], &[10, 10, 10, 10, 10])?;
-                let g = |j: usize| -> Result<i64, KError> {
-                    opt_int(&f1, j, &params)
-                        .map(|x| x.unwrap_or(0))
-                        .map_err(|m| e(data[0], m))
-                };
-                let (nsid, boxid) = (g(0)?, g(2)?);
-                let f2 = fields(data[1], &[10, 10, 10, 10, 10, 10])?;
-                let mut v = [0.0; 3];
-                for a in 0..3 {
-                    if let Some(Some(s)) = f2.get(a) {
-                        v[a] = real(s, &params).map_err(|m| e(data[1], m))? * lf / tf;
-                    }
-                }
-                if nsid != 0 {
-                    out.warnings.push(format!("{}:{}: *INITIAL_VELOCITY with a node set (NSID = {nsid}) is not supported: velocity not applied", r.files[kl.file].display(), kl.line));
-                } else {
-                    box_vel.push((boxid, v, loc(kl)));
-                }
-            }
-            "DEFINE_BOX" => {
-                let cards: Vec<&Line> = if title {
-                    block.iter().skip(1).copied().collect()
-                } else {
-                    data.clone()
-                };
-                if let Some(l) = cards.iter().find(|l| !l.text.trim().is_empty()) {
-                    let f = fields(l, &[10, 10, 10, 10, 10, 10, 10])?;
-                    let id = opt_int(&f, 0, &params).map_err(|m| e(l, m))?.unwrap_or(0);
-                    let mut b = [0.0; 6];
-                    for (j, x) in b.iter_mut().enumerate() {
-                        if let Some(Some(s)) = f.get(1 + j) {
-                            *x = real(s, &params).map_err(|m| e(l, m))? * lf;
-                        }
-                    }
-                    boxes.insert(id, b);
-                }
-            }
-            "LOAD_BODY_Z" => {
-                if let Some(l) = data.first() {
-                    let f = fields(l, &[10, 10, 10, 10, 10, 10, 10])?;
-                    let lcid = opt_int(&f, 0, &params).map_err(|m| e(l, m))?.unwrap_or(0);
-                    let sf = opt_real(&f, 1, &params)
-                        .map_err(|m| e(l, m))?
-                        .unwrap_or(1.0);
-                    load_z = Some((lcid, sf, loc(l)));
-                }
-            }
-            "DEFINE_CURVE" => {
-                let cards: Vec<&Line> = if title {
-                    block
-                        .iter()
-                        .skip(1)
-                        .copied()
-                        .filter(|l| !l.text.trim().is_empty())
-                        .collect()
-                } else {
-                    data.clone()
-                };
-                if let Some(l) = cards.first() {
-                    let f = fields(l, &[10, 10, 10, 10, 10, 10, 10, 10])?;
-                    let gv = |j: usize, d: f64| -> Result<f64, KError> {
-                        opt_real(&f, j, &params)
-                            .map(|x| x.unwrap_or(d))
-                            .map_err(|m| e(l, m))
-                    };
-                    let lcid = gv(0, 0.0)? as i64;
-                    let sfo = gv(3, 1.0)?;
-                    let offo = gv(5, 0.0)?;
-                    let sfo = if sfo == 0.0 { 1.0 } else { sfo };
-                    // the value at the first abscissa (gravity curves are constant)
-                    if let Some(p) = cards.get(1) {
-                        let pf = fields(p, &[20, 20])?;
-                        let o = opt_real(&pf, 1, &params)
-                            .map_err(|m| e(p, m))?
-                            .unwrap_or(0.0);
-                        curves.insert(lcid, sfo * (o + offo));
-                    }
-                }
-            }
-            n if n.starts_with("DEFINE_SPH_MESH") => {
-                mesh_gen = true;
-                out.warnings.push(format!(
-                    "{}:{}: *{name} generates SPH particles when LS-DYNA runs; this reader does not generate them",
-                    r.files[kl.file].display(),
-                    kl.line
+            self.nodes.insert(id, x);
+        }
+        Ok(())
+    }
+
+    fn element_sph(&mut self, b: &Block) -> Result<(), KError> {
+        let base_name = &b.base_name;
+        let vol = base_name.ends_with("VOLUME");
+        for l in &b.data {
+            let f = b.fields(l, &[8, 8, 16, 10])?;
+            let Some(id) = f.first().cloned().flatten() else {
+                continue;
+            };
+            let nid = int(&id, &self.params).map_err(|m| b.e(l, format!("NID: {m}")))?;
+            let pid = opt_int(&f, 1, &self.params)
+                .map_err(|m| b.e(l, format!("PID: {m}")))?
+                .unwrap_or(0);
+            let mass = opt_real(&f, 2, &self.params)
+                .map_err(|m| b.e(l, format!("MASS: {m}")))?
+                .unwrap_or(0.0);
+            let nend = opt_int(&f, 3, &self.params)
+                .map_err(|m| b.e(l, format!("NEND: {m}")))?
+                .unwrap_or(0);
+            let last = if nend > nid { nend } else { nid };
+            if last - nid > 50_000_000 {
+                return Err(b.e(
+                    l,
+                    format!("NEND = {nend} generates more than 5e7 particles"),
                 ));
             }
-            _ => {
-                if warned.insert(name.clone(), ()).is_none() {
-                    out.warnings.push(format!(
-                        "{}:{}: *{name} is not used by this solver (listed once)",
-                        r.files[kl.file].display(),
-                        kl.line
-                    ));
+            for n in nid..=last {
+                self.elems.push(Elem {
+                    nid: n,
+                    pid,
+                    mass: mass.abs(),
+                    is_volume: vol || mass < 0.0,
+                    line: loc(l),
+                });
+            }
+        }
+        Ok(())
+    }
+
+    fn part(&mut self, b: &Block) -> Result<(), KError> {
+        // heading line, then the card; repeated pairs allowed
+        let mut block = b.block.clone();
+        while block.last().is_some_and(|l| l.text.trim().is_empty()) {
+            block.pop();
+        }
+        let mut k = 0;
+        while k < block.len() {
+            let heading = block[k].text.trim().to_string();
+            let Some(card) = block.get(k + 1) else {
+                return Err(b.e(
+                    block[k],
+                    "a *PART needs a heading line and a card (PID SECID MID ...)".into(),
+                ));
+            };
+            let f = b.fields(card, &[10, 10, 10, 10, 10, 10, 10, 10])?;
+            let g = |j: usize| -> Result<i64, KError> {
+                opt_int(&f, j, &self.params)
+                    .map(|v| v.unwrap_or(0))
+                    .map_err(|m| b.e(card, m))
+            };
+            let pid = g(0)?;
+            self.out.parts.insert(
+                pid,
+                KPart {
+                    heading,
+                    secid: g(1)?,
+                    mid: g(2)?,
+                    ..Default::default()
+                },
+            );
+            k += 2;
+        }
+        Ok(())
+    }
+
+    fn section_sph(&mut self, b: &Block) -> Result<(), KError> {
+        let cards: Vec<&Line> = if b.title {
+            b.block.iter().skip(1).copied().collect()
+        } else {
+            b.data.clone()
+        };
+        for l in cards.iter().filter(|l| !l.text.trim().is_empty()) {
+            let f = b.fields(l, &[10, 10, 10, 10, 10, 10, 10, 10])?;
+            let gv = |j: usize| -> Result<Option<f64>, KError> {
+                opt_real(&f, j, &self.params).map_err(|m| b.e(l, m))
+            };
+            let Some(secid) = gv(0)? else { continue };
+            // 0 means the default for CSLH/HMIN/HMAX (Workbench writes 0 everywhere)
+            let cslh = gv(1)?.filter(|&v| v != 0.0);
+            let hmin = gv(2)?.filter(|&v| v != 0.0).unwrap_or(0.2);
+            let hmax = gv(3)?.filter(|&v| v != 0.0).unwrap_or(2.0);
+            if gv(1)? == Some(0.0) {
+                self.out.warnings.push(format!(
+                    "{}:{}: *SECTION_SPH {}: CSLH = 0 read as the default 1.2",
+                    b.r.files[l.file].display(),
+                    l.line,
+                    secid
+                ));
+            }
+            self.sections.insert(secid as i64, (cslh, hmin, hmax));
+        }
+        Ok(())
+    }
+
+    fn material(&mut self, b: &Block) -> Result<(), KError> {
+        let cards: Vec<&Line> = if b.title {
+            b.block.iter().skip(1).copied().collect()
+        } else {
+            b.data.clone()
+        };
+        if let Some(l) = cards.iter().find(|l| !l.text.trim().is_empty()) {
+            let f = b.fields(l, &[10, 10, 10, 10, 10, 10, 10, 10])?;
+            let mid = opt_int(&f, 0, &self.params)
+                .map_err(|m| b.e(l, m))?
+                .unwrap_or(0);
+            let ro = opt_real(&f, 1, &self.params).map_err(|m| b.e(l, m))?;
+            if let Some(ro) = ro {
+                self.mats
+                    .insert(mid, ro * self.mf / (self.lf * self.lf * self.lf));
+            }
+        }
+        Ok(())
+    }
+
+    fn symmetry_plane(&mut self, b: &Block) -> Result<(), KError> {
+        for l in &b.data {
+            let f = b.fields(l, &[10, 10, 10, 10, 10, 10])?;
+            let mut v = [0.0; 6];
+            for (j, x) in v.iter_mut().enumerate() {
+                if let Some(Some(s)) = f.get(j) {
+                    *x = real(s, &self.params).map_err(|m| b.e(l, m))?;
                 }
             }
+            let n = [v[3] - v[0], v[4] - v[1], v[5] - v[2]];
+            let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+            if len == 0.0 {
+                return Err(b.e(
+                    l,
+                    "the tail (VTX, VTY, VTZ) and head (VHX, VHY, VHZ) coincide: no normal".into(),
+                ));
+            }
+            self.out.symmetry_planes.push((
+                [v[0] * self.lf, v[1] * self.lf, v[2] * self.lf],
+                [n[0] / len, n[1] / len, n[2] / len],
+            ));
+        }
+        Ok(())
+    }
+
+    fn initial_velocity_node(&mut self, b: &Block) -> Result<(), KError> {
+        for l in &b.data {
+            let f = b.fields(l, &[10, 10, 10, 10, 10, 10, 10, 10])?;
+            let Some(id) = f.first().cloned().flatten() else {
+                continue;
+            };
+            let nid = int(&id, &self.params).map_err(|m| b.e(l, m))?;
+            let mut v = [0.0; 3];
+            for a in 0..3 {
+                if let Some(Some(s)) = f.get(1 + a) {
+                    v[a] = real(s, &self.params).map_err(|m| b.e(l, m))? * self.lf / self.tf;
+                }
+            }
+            self.node_vel.push((nid, v));
+        }
+        Ok(())
+    }
+
+    fn initial_velocity(&mut self, b: &Block) -> Result<(), KError> {
+        if b.data.len() < 2 {
+            return Err(b.r.err(
+                b.kl.file,
+                b.kl.line,
+                "*INITIAL_VELOCITY needs card 1 (NSID NSIDEX BOXID) and card 2 (VX VY VZ)",
+            ));
+        }
+        let f1 = b.fields(b.data[0], &[10, 10, 10, 10, 10])?;
+        let g = |j: usize| -> Result<i64, KError> {
+            opt_int(&f1, j, &self.params)
+                .map(|x| x.unwrap_or(0))
+                .map_err(|m| b.e(b.data[0], m))
+        };
+        let (nsid, boxid) = (g(0)?, g(2)?);
+        let f2 = b.fields(b.data[1], &[10, 10, 10, 10, 10, 10])?;
+        let mut v = [0.0; 3];
+        for a in 0..3 {
+            if let Some(Some(s)) = f2.get(a) {
+                v[a] = real(s, &self.params).map_err(|m| b.e(b.data[1], m))? * self.lf / self.tf;
+            }
+        }
+        if nsid != 0 {
+            self.out.warnings.push(format!("{}:{}: *INITIAL_VELOCITY with a node set (NSID = {nsid}) is not supported: velocity not applied", b.r.files[b.kl.file].display(), b.kl.line));
+        } else {
+            self.box_vel.push((boxid, v, loc(b.kl)));
+        }
+        Ok(())
+    }
+
+    fn define_box(&mut self, b: &Block) -> Result<(), KError> {
+        let cards: Vec<&Line> = if b.title {
+            b.block.iter().skip(1).copied().collect()
+        } else {
+            b.data.clone()
+        };
+        if let Some(l) = cards.iter().find(|l| !l.text.trim().is_empty()) {
+            let f = b.fields(l, &[10, 10, 10, 10, 10, 10, 10])?;
+            let id = opt_int(&f, 0, &self.params)
+                .map_err(|m| b.e(l, m))?
+                .unwrap_or(0);
+            let mut corners = [0.0; 6];
+            for (j, x) in corners.iter_mut().enumerate() {
+                if let Some(Some(s)) = f.get(1 + j) {
+                    *x = real(s, &self.params).map_err(|m| b.e(l, m))? * self.lf;
+                }
+            }
+            self.boxes.insert(id, corners);
+        }
+        Ok(())
+    }
+
+    fn load_body_z(&mut self, b: &Block) -> Result<(), KError> {
+        if let Some(l) = b.data.first() {
+            let f = b.fields(l, &[10, 10, 10, 10, 10, 10, 10])?;
+            let lcid = opt_int(&f, 0, &self.params)
+                .map_err(|m| b.e(l, m))?
+                .unwrap_or(0);
+            let sf = opt_real(&f, 1, &self.params)
+                .map_err(|m| b.e(l, m))?
+                .unwrap_or(1.0);
+            self.load_z = Some((lcid, sf, loc(l)));
+        }
+        Ok(())
+    }
+
+    fn define_curve(&mut self, b: &Block) -> Result<(), KError> {
+        let cards: Vec<&Line> = if b.title {
+            b.block
+                .iter()
+                .skip(1)
+                .copied()
+                .filter(|l| !l.text.trim().is_empty())
+                .collect()
+        } else {
+            b.data.clone()
+        };
+        if let Some(l) = cards.first() {
+            let f = b.fields(l, &[10, 10, 10, 10, 10, 10, 10, 10])?;
+            let gv = |j: usize, d: f64| -> Result<f64, KError> {
+                opt_real(&f, j, &self.params)
+                    .map(|x| x.unwrap_or(d))
+                    .map_err(|m| b.e(l, m))
+            };
+            let lcid = gv(0, 0.0)? as i64;
+            let sfo = gv(3, 1.0)?;
+            let offo = gv(5, 0.0)?;
+            let sfo = if sfo == 0.0 { 1.0 } else { sfo };
+            // the value at the first abscissa (gravity self.curves are constant)
+            if let Some(p) = cards.get(1) {
+                let pf = b.fields(p, &[20, 20])?;
+                let o = opt_real(&pf, 1, &self.params)
+                    .map_err(|m| b.e(p, m))?
+                    .unwrap_or(0.0);
+                self.curves.insert(lcid, sfo * (o + offo));
+            }
+        }
+        Ok(())
+    }
+
+    fn mesh_generator(&mut self, b: &Block) {
+        let name = &b.name;
+        self.mesh_gen = true;
+        self.out.warnings.push(format!(
+            "{}:{}: *{name} generates SPH particles when LS-DYNA runs; this reader does not generate them",
+            b.r.files[b.kl.file].display(),
+            b.kl.line
+        ));
+    }
+
+    fn unused(&mut self, b: &Block) {
+        let name = &b.name;
+        if self.warned.insert(name.clone(), ()).is_none() {
+            self.out.warnings.push(format!(
+                "{}:{}: *{name} is not used by this solver (listed once)",
+                b.r.files[b.kl.file].display(),
+                b.kl.line
+            ));
         }
     }
 
-    // join particles with nodes, parts, sections and materials
-    for p in out.parts.values_mut() {
-        if let Some(&(c, hmin, hmax)) = sections.get(&p.secid) {
-            p.cslh = c;
-            p.hmin_hmax = (hmin, hmax);
-        } else {
-            p.hmin_hmax = (0.2, 2.0);
+    /// Particles from the elements, with their nodes' positions and masses from MASS or from
+    /// the volume and the part's material density.
+    fn join_particles(&mut self, r: &Reader) -> Result<(), KError> {
+        // join particles with nodes, parts, sections and materials
+        for p in self.out.parts.values_mut() {
+            if let Some(&(c, hmin, hmax)) = self.sections.get(&p.secid) {
+                p.cslh = c;
+                p.hmin_hmax = (hmin, hmax);
+            } else {
+                p.hmin_hmax = (0.2, 2.0);
+            }
+            p.rho = self.mats.get(&p.mid).copied();
         }
-        p.rho = mats.get(&p.mid).copied();
-    }
-    let mut missing_part = std::collections::BTreeSet::new();
-    let mut is_particle = std::collections::HashSet::new();
-    for el in &elems {
-        let Some(&pos) = nodes.get(&el.nid) else {
-            return Err(r.err(
-                el.line.0,
-                el.line.1,
-                format!("*ELEMENT_SPH {}: no *NODE with this id in the deck", el.nid),
-            ));
-        };
-        is_particle.insert(el.nid);
-        let part = out.parts.get(&el.pid);
-        if part.is_none() {
-            missing_part.insert(el.pid);
-        }
-        let mass = if el.is_volume {
-            match part.and_then(|p| p.rho) {
-                Some(rho) => el.mass * lf * lf * lf * rho,
-                None => {
-                    if warned
-                        .insert(format!("volume-rho-{}", el.pid), ())
-                        .is_none()
-                    {
-                        out.warnings.push(format!(
-                            "{}:{}: particle {} of part {} gives a volume but the part has no *MAT_NULL/*MAT_009 density: mass set to 0",
-                            r.files[el.line.0].display(), el.line.1, el.nid, el.pid
-                        ));
+        let mut missing_part = std::collections::BTreeSet::new();
+        let mut is_particle = std::collections::HashSet::new();
+        for el in &self.elems {
+            let Some(&pos) = self.nodes.get(&el.nid) else {
+                return Err(r.err(
+                    el.line.0,
+                    el.line.1,
+                    format!("*ELEMENT_SPH {}: no *NODE with this id in the deck", el.nid),
+                ));
+            };
+            is_particle.insert(el.nid);
+            let part = self.out.parts.get(&el.pid);
+            if part.is_none() {
+                missing_part.insert(el.pid);
+            }
+            let mass = if el.is_volume {
+                match part.and_then(|p| p.rho) {
+                    Some(rho) => el.mass * self.lf * self.lf * self.lf * rho,
+                    None => {
+                        if self
+                            .warned
+                            .insert(format!("volume-rho-{}", el.pid), ())
+                            .is_none()
+                        {
+                            self.out.warnings.push(format!(
+                                "{}:{}: particle {} of part {} gives a volume but the part has no *MAT_NULL/*MAT_009 density: mass set to 0",
+                                r.files[el.line.0].display(), el.line.1, el.nid, el.pid
+                            ));
+                        }
+                        0.0
                     }
-                    0.0
+                }
+            } else {
+                el.mass * self.mf
+            };
+            self.out.particles.push(KParticle {
+                nid: el.nid,
+                pid: el.pid,
+                mass,
+                pos,
+                vel: [0.0; 3],
+            });
+        }
+        if !missing_part.is_empty() {
+            let list: Vec<String> = missing_part.iter().take(5).map(|p| p.to_string()).collect();
+            self.out.warnings.push(format!(
+                "{} part id(s) used by *ELEMENT_SPH have no *PART (e.g. {}{})",
+                missing_part.len(),
+                list.join(", "),
+                if missing_part.len() > 5 { ", ..." } else { "" }
+            ));
+        }
+        if self.out.particles.iter().any(|p| p.mass == 0.0) {
+            let n = self.out.particles.iter().filter(|p| p.mass == 0.0).count();
+            self.out.warnings.push(format!(
+                "{n} particle(s) have zero mass (no MASS field and no volume density)"
+            ));
+        }
+        self.out.mesh_nodes = self
+            .nodes
+            .keys()
+            .filter(|k| !is_particle.contains(k))
+            .count();
+        Ok(())
+    }
+
+    /// Initial velocities: boxes first, then nodes.
+    fn apply_velocities(&mut self, r: &Reader) -> Result<(), KError> {
+        let index: HashMap<i64, usize> = self
+            .out
+            .particles
+            .iter()
+            .enumerate()
+            .map(|(i, p)| (p.nid, i))
+            .collect();
+        for (boxid, v, l) in std::mem::take(&mut self.box_vel) {
+            let b = if boxid == 0 {
+                None
+            } else {
+                Some(*self.boxes.get(&boxid).ok_or_else(|| {
+                    r.err(
+                        l.0,
+                        l.1,
+                        format!("*INITIAL_VELOCITY: BOXID {boxid} has no *DEFINE_BOX"),
+                    )
+                })?)
+            };
+            for p in self.out.particles.iter_mut() {
+                let inside = b.is_none_or(|b| {
+                    (0..3).all(|a| p.pos[a] >= b[2 * a] && p.pos[a] <= b[2 * a + 1])
+                });
+                if inside {
+                    p.vel = v;
                 }
             }
-        } else {
-            el.mass * mf
-        };
-        out.particles.push(KParticle {
-            nid: el.nid,
-            pid: el.pid,
-            mass,
-            pos,
-            vel: [0.0; 3],
-        });
+        }
+        for (nid, v) in std::mem::take(&mut self.node_vel) {
+            if let Some(&i) = index.get(&nid) {
+                self.out.particles[i].vel = v;
+            }
+        }
+        Ok(())
     }
-    if !missing_part.is_empty() {
-        let list: Vec<String> = missing_part.iter().take(5).map(|p| p.to_string()).collect();
-        out.warnings.push(format!(
-            "{} part id(s) used by *ELEMENT_SPH have no *PART (e.g. {}{})",
-            missing_part.len(),
-            list.join(", "),
-            if missing_part.len() > 5 { ", ..." } else { "" }
-        ));
-    }
-    if out.particles.iter().any(|p| p.mass == 0.0) {
-        let n = out.particles.iter().filter(|p| p.mass == 0.0).count();
-        out.warnings.push(format!(
-            "{n} particle(s) have zero mass (no MASS field and no volume density)"
-        ));
-    }
-    out.mesh_nodes = nodes.keys().filter(|k| !is_particle.contains(k)).count();
-    let index: HashMap<i64, usize> = out
-        .particles
-        .iter()
-        .enumerate()
-        .map(|(i, p)| (p.nid, i))
-        .collect();
-    for (boxid, v, l) in box_vel {
-        let b = if boxid == 0 {
-            None
-        } else {
-            Some(*boxes.get(&boxid).ok_or_else(|| {
+
+    fn finish(mut self, r: &Reader) -> Result<KFile, KError> {
+        self.join_particles(r)?;
+        self.apply_velocities(r)?;
+        if let Some((lcid, sf, l)) = self.load_z {
+            let c = self.curves.get(&lcid).copied().ok_or_else(|| {
                 r.err(
                     l.0,
                     l.1,
-                    format!("*INITIAL_VELOCITY: BOXID {boxid} has no *DEFINE_BOX"),
+                    format!("*LOAD_BODY_Z: curve LCID {lcid} has no *DEFINE_CURVE"),
                 )
-            })?)
-        };
-        for p in out.particles.iter_mut() {
-            let inside =
-                b.is_none_or(|b| (0..3).all(|a| p.pos[a] >= b[2 * a] && p.pos[a] <= b[2 * a + 1]));
-            if inside {
-                p.vel = v;
-            }
+            })?;
+            self.out.gravity = Some(c * sf * self.lf / (self.tf * self.tf));
         }
-    }
-    for (nid, v) in node_vel {
-        if let Some(&i) = index.get(&nid) {
-            out.particles[i].vel = v;
+        if self.out.particles.is_empty() {
+            self.out.warnings.push(if self.mesh_gen {
+                "the file has 0 explicit SPH particles: its particles are generated by *DEFINE_SPH_MESH_* at run time, which this reader does not do".into()
+            } else {
+                "the file has 0 SPH particles (no *ELEMENT_SPH)".into()
+            });
         }
+        Ok(self.out)
     }
-    if let Some((lcid, sf, l)) = load_z {
-        let c = curves.get(&lcid).copied().ok_or_else(|| {
-            r.err(
-                l.0,
-                l.1,
-                format!("*LOAD_BODY_Z: curve LCID {lcid} has no *DEFINE_CURVE"),
-            )
-        })?;
-        out.gravity = Some(c * sf * lf / (tf * tf));
-    }
-    if out.particles.is_empty() {
-        out.warnings.push(if mesh_gen {
-            "the file has 0 explicit SPH particles: its particles are generated by *DEFINE_SPH_MESH_* at run time, which this reader does not do".into()
-        } else {
-            "the file has 0 SPH particles (no *ELEMENT_SPH)".into()
-        });
-    }
-    Ok(out)
 }
 
 impl KFile {

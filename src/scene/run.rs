@@ -96,7 +96,11 @@ fn simulate<const D: usize>(
         end_time: scene.end_time,
         sampling: Sampling::Interval(scene.output.interval),
         frame_every: (scene.output.vtk_every > 0).then_some(scene.output.vtk_every),
-        progress: if quiet { Progress::Quiet } else { Progress::Auto },
+        progress: if quiet {
+            Progress::Quiet
+        } else {
+            Progress::Auto
+        },
     };
     let failure = run(sim, &ctl, |sim, info| {
         max_drift = max_drift.max(((sim.fluid_volume() - v0) / v0).abs());

@@ -243,30 +243,7 @@ impl<'a> Evaluator<'a> {
                 {
                     return Err(EvalStop::Budget);
                 }
-                let opts = RunOptions {
-                    capture_peak: capture,
-                    progress: Progress::Quiet,
-                    ..RunOptions::default()
-                };
-                let out = run_design(&design, &opts).map_err(|e| EvalStop::Error(e.to_string()))?;
-                let m = &out.metrics;
-                row.peak_h_over_l = m.peak_h_over_l;
-                row.peak_tau = m.peak_tau;
-                row.rest_h_over_l = m.rest_h_over_l;
-                row.integrated_sloshing = m.integrated_sloshing;
-                row.wall_seconds = m.wall_seconds;
-                if let Some(f) = &m.failure {
-                    row.status = "failed".into();
-                    row.message = f.clone();
-                } else {
-                    row.status = "ok".into();
-                    row.objective = self.objective(
-                        m.peak_h_over_l,
-                        m.rest_h_over_l,
-                        m.integrated_sloshing,
-                        m.baffle_volume_m3,
-                    );
-                }
+                let out = self.measure(&design, capture, &mut row)?;
                 output = Some(out);
             }
         }
@@ -274,12 +251,58 @@ impl<'a> Evaluator<'a> {
             // re-run only to capture the peak snapshot: keep the recorded row
             return Ok((i, output));
         }
+        let idx = self.store(row, role, ckey, output.as_ref())?;
+        Ok((idx, output))
+    }
+
+    /// Run a design that passed the checks and fill its row with the metrics and objective.
+    fn measure(
+        &self,
+        design: &Design,
+        capture: bool,
+        row: &mut Row,
+    ) -> Result<RunOutput, EvalStop> {
+        let opts = RunOptions {
+            capture_peak: capture,
+            progress: Progress::Quiet,
+            ..RunOptions::default()
+        };
+        let out = run_design(design, &opts).map_err(|e| EvalStop::Error(e.to_string()))?;
+        let m = &out.metrics;
+        row.peak_h_over_l = m.peak_h_over_l;
+        row.peak_tau = m.peak_tau;
+        row.rest_h_over_l = m.rest_h_over_l;
+        row.integrated_sloshing = m.integrated_sloshing;
+        row.wall_seconds = m.wall_seconds;
+        if let Some(f) = &m.failure {
+            row.status = "failed".into();
+            row.message = f.clone();
+        } else {
+            row.status = "ok".into();
+            row.objective = self.objective(
+                m.peak_h_over_l,
+                m.rest_h_over_l,
+                m.integrated_sloshing,
+                m.baffle_volume_m3,
+            );
+        }
+        Ok(out)
+    }
+
+    /// Append a new row (its time series to `runs/NNNN.csv`) and rewrite evaluations.csv.
+    fn store(
+        &mut self,
+        row: Row,
+        role: &str,
+        ckey: String,
+        output: Option<&RunOutput>,
+    ) -> Result<usize, EvalStop> {
         let idx = self.rows.len();
         if role == "candidate" && row.status != "refused" {
             self.candidates_done += 1;
             self.counted.insert(idx);
         }
-        if let Some(out) = &output {
+        if let Some(out) = output {
             let dir = self.out_dir.join("runs");
             std::fs::create_dir_all(&dir)
                 .map_err(|e| EvalStop::Error(format!("{}: {e}", dir.display())))?;
@@ -293,7 +316,7 @@ impl<'a> Evaluator<'a> {
         if self.reference.is_some() {
             self.report_progress(idx);
         }
-        Ok((idx, output))
+        Ok(idx)
     }
 
     pub(super) fn report_progress(&self, idx: usize) {

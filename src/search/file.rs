@@ -1,8 +1,8 @@
 //! Search files (TOML): the design space, the method and budget, the objective, the screening
 //! and verification resolutions. Documented key by key in `docs/search-format.md`.
 
-use crate::io::input::DesignError;
 use super::evaluator::realised;
+use crate::io::input::DesignError;
 use crate::tank::design::Design;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};

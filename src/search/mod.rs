@@ -29,8 +29,8 @@ pub use rows::{pareto_front, read_rows, Row, Vars};
 
 use crate::io::atomic::write_atomic;
 use crate::io::input::DesignError;
-use evaluator::EvalStop;
 use crate::tank::design::Design;
+use evaluator::EvalStop;
 use std::cell::RefCell;
 use std::path::{Path, PathBuf};
 
@@ -103,7 +103,9 @@ fn screening_references(
     compare: &[Design],
     base: &Design,
 ) -> Result<References, SearchError> {
-    let (i0, _) = ev.eval(nobaffle.clone(), "reference", false).map_err(stop)?;
+    let (i0, _) = ev
+        .eval(nobaffle.clone(), "reference", false)
+        .map_err(stop)?;
     let r = ev.rows[i0].clone();
     if r.status != "ok" {
         return Err(SearchError::Io(format!(
@@ -186,7 +188,10 @@ fn verify(
     ev.reference = screening_ref;
     ev.write_csv().map_err(SearchError::Io)?;
     let order_held = (verified.len() >= 2).then(|| {
-        let vobj: Vec<f64> = verified.iter().map(|&(_, iv)| ev.rows[iv].objective).collect();
+        let vobj: Vec<f64> = verified
+            .iter()
+            .map(|&(_, iv)| ev.rows[iv].objective)
+            .collect();
         vobj.windows(2).all(|w| w[0] <= w[1])
     });
     Ok(Verification {

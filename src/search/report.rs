@@ -73,11 +73,7 @@ fn hl_figure(out: &Path, search: &SearchFile, x: &ReportInput) -> Result<(), Str
 
 /// Figure 2: the Pareto front (integrated sloshing against volume).
 fn pareto_figure(out: &Path, x: &ReportInput) -> Result<(), String> {
-    let ReportInput {
-        rows,
-        pareto,
-        ..
-    } = *x;
+    let ReportInput { rows, pareto, .. } = *x;
     let ok: Vec<usize> = (0..rows.len())
         .filter(|&i| rows[i].status == "ok" && rows[i].role != "verification")
         .collect();

@@ -180,7 +180,11 @@ impl Row {
 }
 
 /// Write the rows `pick` (indices into `rows`) to `path` atomically.
-pub fn write_rows(path: &Path, rows: &[Row], pick: impl Iterator<Item = usize>) -> Result<(), String> {
+pub fn write_rows(
+    path: &Path,
+    rows: &[Row],
+    pick: impl Iterator<Item = usize>,
+) -> Result<(), String> {
     let csv: Vec<CsvRow> = pick.map(|i| rows[i].to_csv(i)).collect();
     crate::io::csv::write(path, &csv).map_err(|e| format!("{}: {e}", path.display()))
 }

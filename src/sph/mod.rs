@@ -6,5 +6,5 @@ pub mod kernel;
 pub mod neighbours;
 pub mod options;
 pub mod particles;
-pub mod solver;
 pub mod run;
+pub mod solver;

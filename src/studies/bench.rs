@@ -2,12 +2,12 @@
 //! particles, mean neighbours, particle-steps and interactions per second, the time per step split
 //! by phase, and memory per particle.
 
-use crate::tank::design::Design;
-use crate::tank::generator::generate;
+use crate::scene::{BoxSource, Role, Scene, SceneBody, SceneOutput};
 use crate::sph::particles::Kind;
 use crate::sph::particles::Particles;
-use crate::scene::{BoxSource, Role, Scene, SceneBody, SceneOutput};
 use crate::sph::solver::{SimParams, Simulation, StepTimings};
+use crate::tank::design::Design;
+use crate::tank::generator::generate;
 use serde::Serialize;
 use std::time::Instant;
 

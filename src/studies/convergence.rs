@@ -8,13 +8,15 @@
 //! every dx of a second ladder and reports Spearman's rank correlation of each coarse ranking
 //! with the finest one.
 
+use crate::io::atomic::write_atomic;
+use crate::io::csv::{exp, fixed};
 use crate::io::input::DesignError;
+use crate::io::plot::{self, Series};
+use crate::sph::kernel::KernelKind;
+use crate::sph::solver::DensityMethod;
 use crate::tank::design::Design;
 use crate::tank::eval::{run_design, EvalError, RunOptions};
-use crate::io::atomic::write_atomic;
-use crate::sph::kernel::KernelKind;
-use crate::io::plot::{self, Series};
-use crate::sph::solver::DensityMethod;
+use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -57,8 +59,8 @@ pub struct ConvergenceOptions {
     pub progress: bool,
 }
 
-/// One run.
-#[derive(Clone, Debug, PartialEq)]
+/// One run: a row of `convergence.csv`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, Default)]
 pub struct Row {
     /// "ladder" or "rank"
     pub part: String,
@@ -71,30 +73,36 @@ pub struct Row {
     /// 2 or 3
     pub dim: usize,
     /// particle spacing (m)
+    #[serde(rename = "dx_m", serialize_with = "exp")]
     pub dx: f64,
     /// fluid particles
+    #[serde(rename = "fluid_particles")]
     pub fluid: usize,
     /// boundary particles
+    #[serde(rename = "boundary_particles")]
     pub boundary: usize,
     /// steps
     pub steps: u64,
     /// wall-clock seconds
+    #[serde(rename = "wall_seconds", serialize_with = "fixed::<3, _>")]
     pub wall: f64,
     /// ok, unstable or refused
     pub status: String,
     /// peak H/L above rest
+    #[serde(rename = "peak_h_over_l", serialize_with = "exp")]
     pub peak: f64,
     /// H/L at rest
+    #[serde(rename = "rest_h_over_l", serialize_with = "exp")]
     pub rest: f64,
     /// integrated sloshing
+    #[serde(rename = "integrated_sloshing", serialize_with = "exp")]
     pub sloshing: f64,
     /// largest |volume drift|
+    #[serde(rename = "max_volume_drift", serialize_with = "exp")]
     pub drift: f64,
     /// diagnosis of an unstable or refused run
     pub note: String,
 }
-
-const HEADER: &str = "part,design,density,kernel,dim,dx_m,fluid_particles,boundary_particles,steps,wall_seconds,status,peak_h_over_l,rest_h_over_l,integrated_sloshing,max_volume_drift,note";
 
 impl Row {
     fn key(&self) -> String {
@@ -102,53 +110,6 @@ impl Row {
             "{}|{}|{}|{}|{}|{:e}",
             self.part, self.design, self.density, self.kernel, self.dim, self.dx
         )
-    }
-
-    fn csv(&self) -> String {
-        format!(
-            "{},{},{},{},{},{:e},{},{},{},{:.3},{},{:e},{:e},{:e},{:e},{}",
-            self.part,
-            self.design,
-            self.density,
-            self.kernel,
-            self.dim,
-            self.dx,
-            self.fluid,
-            self.boundary,
-            self.steps,
-            self.wall,
-            self.status,
-            self.peak,
-            self.rest,
-            self.sloshing,
-            self.drift,
-            self.note.replace([',', '\n', '\r'], ";")
-        )
-    }
-
-    fn parse(line: &str) -> Option<Row> {
-        let f: Vec<&str> = line.splitn(16, ',').collect();
-        if f.len() != 16 {
-            return None;
-        }
-        Some(Row {
-            part: f[0].into(),
-            design: f[1].into(),
-            density: f[2].into(),
-            kernel: f[3].into(),
-            dim: f[4].parse().ok()?,
-            dx: f[5].parse().ok()?,
-            fluid: f[6].parse().ok()?,
-            boundary: f[7].parse().ok()?,
-            steps: f[8].parse().ok()?,
-            wall: f[9].parse().ok()?,
-            status: f[10].into(),
-            peak: f[11].parse().ok()?,
-            rest: f[12].parse().ok()?,
-            sloshing: f[13].parse().ok()?,
-            drift: f[14].parse().ok()?,
-            note: f[15].into(),
-        })
     }
 
     /// peak H/L above the rest level (what a baffle reduces)
@@ -247,9 +208,8 @@ struct Plan {
     dx: f64,
 }
 
-/// Run (or resume) the study and write `convergence.csv` (ladder and ranking runs, column
-/// `part`), `error_vs_time.svg` and `report.md`.
-pub fn run(opts: &ConvergenceOptions) -> Result<Vec<Row>, ConvergenceError> {
+/// Refuse options that cannot make a study.
+fn check_options(opts: &ConvergenceOptions) -> Result<(), ConvergenceError> {
     let input = ConvergenceError::Input;
     if opts.dx.len() < 2 || opts.dx.iter().any(|d| d.is_nan() || *d <= 0.0) {
         return Err(input(format!(
@@ -268,7 +228,13 @@ pub fn run(opts: &ConvergenceOptions) -> Result<Vec<Row>, ConvergenceError> {
             opts.tol
         )));
     }
-    let base = load(&opts.design, opts.dim, opts.end_time).map_err(input)?;
+    Ok(())
+}
+
+/// The runs of the study: every density x kernel x dx of the ladder, then every ranking design
+/// at every ranking dx.
+fn plans(opts: &ConvergenceOptions, base: &Design) -> Result<Vec<Plan>, ConvergenceError> {
+    let input = ConvergenceError::Input;
     let mut plans = Vec::new();
     for &density in &opts.densities {
         for &kernel in &opts.kernels {
@@ -303,19 +269,98 @@ pub fn run(opts: &ConvergenceOptions) -> Result<Vec<Row>, ConvergenceError> {
             });
         }
     }
+    Ok(plans)
+}
+
+/// The rows of an earlier run (with `--resume`), by key.
+fn resumed(
+    opts: &ConvergenceOptions,
+    csv_path: &Path,
+) -> Result<HashMap<String, Row>, ConvergenceError> {
+    let mut done: HashMap<String, Row> = HashMap::new();
+    if opts.resume {
+        if csv_path.exists() {
+            let rows: Vec<Row> =
+                crate::io::csv::read(&csv_path).map_err(|err| ConvergenceError::Io {
+                    path: csv_path.display().to_string(),
+                    err,
+                })?;
+            for r in rows {
+                done.insert(r.key(), r);
+            }
+        }
+    }
+    Ok(done)
+}
+
+/// The row of a plan with its key and nothing measured yet.
+fn key_row(plan: &Plan, dim: usize) -> Row {
+    Row {
+        part: plan.part.into(),
+        design: plan.design.name.clone(),
+        density: plan.density.name().into(),
+        kernel: plan.kernel.name().into(),
+        dim,
+        dx: plan.dx,
+        fluid: 0,
+        boundary: 0,
+        steps: 0,
+        wall: 0.0,
+        status: String::new(),
+        peak: f64::NAN,
+        rest: f64::NAN,
+        sloshing: f64::NAN,
+        drift: f64::NAN,
+        note: String::new(),
+    }
+}
+
+/// Run one plan (refusals and instabilities are rows too).
+fn run_plan(plan: &Plan, key_row: Row) -> Result<Row, ConvergenceError> {
+    let d = &plan.design;
+    Ok(match run_design(d, &RunOptions::default()) {
+        Ok(out) => {
+            let m = out.metrics;
+            Row {
+                fluid: m.fluid_particles,
+                boundary: m.boundary_particles,
+                steps: m.steps,
+                wall: m.wall_seconds,
+                status: m.status.clone(),
+                peak: m.peak_h_over_l,
+                rest: m.rest_h_over_l,
+                sloshing: m.integrated_sloshing,
+                drift: m.max_volume_drift,
+                note: m.failure.unwrap_or_default(),
+                ..key_row
+            }
+        }
+        Err(EvalError::Design(e)) => Row {
+            status: "refused".into(),
+            note: refusal(&e, &plan.path),
+            ..key_row
+        },
+        Err(EvalError::Io(err)) => {
+            return Err(ConvergenceError::Io {
+                path: d.name.clone(),
+                err,
+            })
+        }
+    })
+}
+
+/// Run (or resume) the study and write `convergence.csv` (ladder and ranking runs, column
+/// `part`), `error_vs_time.svg` and `report.md`.
+pub fn run(opts: &ConvergenceOptions) -> Result<Vec<Row>, ConvergenceError> {
+    check_options(opts)?;
+    let base = load(&opts.design, opts.dim, opts.end_time).map_err(ConvergenceError::Input)?;
+    let plans = plans(opts, &base)?;
     std::fs::create_dir_all(&opts.out).map_err(|err| ConvergenceError::Io {
         path: opts.out.display().to_string(),
         err: err.to_string(),
     })?;
     let csv_path = opts.out.join("convergence.csv");
-    let mut done: HashMap<String, Row> = HashMap::new();
-    if opts.resume {
-        if let Ok(text) = std::fs::read_to_string(&csv_path) {
-            for r in text.lines().skip(1).filter_map(Row::parse) {
-                done.insert(r.key(), r);
-            }
-        }
-    }
+    let done = resumed(opts, &csv_path)?;
     // cost of a run ~ dx^-(D+1) (particles x steps): the progress bar's weights
     let dim = base.resolution.dim;
     let cost = |dx: f64| (opts.dx.iter().cloned().fold(0.0, f64::max) / dx).powi(dim as i32 + 1);
@@ -333,63 +378,16 @@ pub fn run(opts: &ConvergenceOptions) -> Result<Vec<Row>, ConvergenceError> {
     );
     let mut rows: Vec<Row> = Vec::new();
     for plan in &plans {
-        let d = &plan.design;
-        let key_row = Row {
-            part: plan.part.into(),
-            design: d.name.clone(),
-            density: plan.density.name().into(),
-            kernel: plan.kernel.name().into(),
-            dim,
-            dx: plan.dx,
-            fluid: 0,
-            boundary: 0,
-            steps: 0,
-            wall: 0.0,
-            status: String::new(),
-            peak: f64::NAN,
-            rest: f64::NAN,
-            sloshing: f64::NAN,
-            drift: f64::NAN,
-            note: String::new(),
-        };
         bar.set_message(format!(
             "{} {} dx={} m",
-            d.name,
+            plan.design.name,
             plan.density.name(),
             plan.dx
         ));
-        let row = if let Some(r) = done.get(&key_row.key()) {
-            r.clone()
-        } else {
-            match run_design(d, &RunOptions::default()) {
-                Ok(out) => {
-                    let m = out.metrics;
-                    Row {
-                        fluid: m.fluid_particles,
-                        boundary: m.boundary_particles,
-                        steps: m.steps,
-                        wall: m.wall_seconds,
-                        status: m.status.clone(),
-                        peak: m.peak_h_over_l,
-                        rest: m.rest_h_over_l,
-                        sloshing: m.integrated_sloshing,
-                        drift: m.max_volume_drift,
-                        note: m.failure.unwrap_or_default(),
-                        ..key_row
-                    }
-                }
-                Err(EvalError::Design(e)) => Row {
-                    status: "refused".into(),
-                    note: refusal(&e, &plan.path),
-                    ..key_row
-                },
-                Err(EvalError::Io(err)) => {
-                    return Err(ConvergenceError::Io {
-                        path: d.name.clone(),
-                        err,
-                    })
-                }
-            }
+        let key = key_row(plan, dim);
+        let row = match done.get(&key.key()) {
+            Some(r) => r.clone(),
+            None => run_plan(plan, key)?,
         };
         rows.push(row);
         write_csv(&csv_path, &rows)?;
@@ -418,13 +416,7 @@ fn refusal(e: &DesignError, path: &Path) -> String {
 }
 
 fn write_csv(path: &Path, rows: &[Row]) -> Result<(), ConvergenceError> {
-    let mut s = String::from(HEADER);
-    s.push('\n');
-    for r in rows {
-        s.push_str(&r.csv());
-        s.push('\n');
-    }
-    write_atomic(path, s.as_bytes()).map_err(|err| ConvergenceError::Io {
+    crate::io::csv::write(path, rows).map_err(|err| ConvergenceError::Io {
         path: path.display().to_string(),
         err: err.to_string(),
     })
@@ -485,6 +477,128 @@ fn error_plot(rows: &[Row]) -> String {
     )
 }
 
+/// The ladder table of one approach.
+fn ladder_table(s: &mut String, v: &[&Row], f: Option<&Row>) {
+    let _ = writeln!(
+        s,
+        "| dx (mm) | particles | steps | wall time (s) | status | peak H/L - rest | error | integrated sloshing | error | volume drift |"
+    );
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|");
+    for r in v {
+        let (ep, es) = match (f, r.status.as_str()) {
+            (Some(f), "ok") => (
+                format!("{:.2} %", 100.0 * rel(r.rise(), f.rise())),
+                format!("{:.2} %", 100.0 * rel(r.sloshing, f.sloshing)),
+            ),
+            _ => ("-".into(), "-".into()),
+        };
+        let status = if r.status == "ok" {
+            "ok".to_string()
+        } else {
+            format!("{}: {}", r.status, r.note)
+        };
+        let _ = writeln!(
+            s,
+            "| {:.2} | {} | {} | {:.1} | {} | {:.4} | {} | {:.4} | {} | {:.1e} |",
+            r.dx * 1e3,
+            r.fluid + r.boundary,
+            r.steps,
+            r.wall,
+            status,
+            r.rise(),
+            ep,
+            r.sloshing,
+            es,
+            r.drift
+        );
+    }
+}
+
+/// Whether the peak converges monotonically, and the observed order of the three finest runs.
+fn monotone_note(s: &mut String, base: &Design, ok: &[&Row], f: &Row) {
+    // monotone convergence: the error against the finest run shrinks at every step and
+    // the values approach it from one side
+    let errs: Vec<f64> = ok.iter().map(|r| (r.rise() - f.rise()).abs()).collect();
+    let shrinking = errs.windows(2).all(|w| w[1] <= w[0]);
+    let side: Vec<bool> = ok[..ok.len() - 1]
+        .iter()
+        .map(|r| r.rise() < f.rise())
+        .collect();
+    let one_side = side.iter().all(|&b| b == side[0]);
+    let seq = ok
+        .iter()
+        .map(|r| format!("{:.4}", r.rise()))
+        .collect::<Vec<_>>()
+        .join(" -> ");
+    let _ = writeln!(
+        s,
+        "Peak H/L - rest as dx shrinks: {seq}. {}",
+        if shrinking && one_side {
+            format!(
+                "It converges monotonically, from {} (the error against the finest run shrinks at every step).",
+                if side[0] { "below" } else { "above" }
+            )
+        } else {
+            "It does NOT converge monotonically: see the note below.".to_string()
+        }
+    );
+    let noise = f.dx / 4.0 / base.tank.length;
+    let n = ok.len();
+    let r = ok[n - 3].dx / ok[n - 2].dx;
+    let q = [ok[n - 3].rise(), ok[n - 2].rise(), ok[n - 1].rise()];
+    match observed_order(q, r) {
+        Some(p) if (q[1] - q[2]).abs() > noise => {
+            let _ = writeln!(
+                s,
+                "Observed order from the three finest runs: p = {p:.2} (ratio {r:.2})."
+            );
+        }
+        _ => {
+            let _ = writeln!(
+                s,
+                "The two finest runs differ by {:.4}, below the gauge's resolution (dx/4 in height, {noise:.4} in H/L at the finest dx): no order of convergence can be read from them.",
+                (q[1] - q[2]).abs()
+            );
+        }
+    }
+    if !(shrinking && one_side) {
+        let _ = writeln!(
+            s,
+            "\nA non-monotone ladder here means the coarse runs sit on both sides of the \
+             converged value, or the change per step is below the resolution of the \
+             free-surface gauge (dx/4 in height, {noise:.4} in H/L at the finest dx): the \
+             errors in the table are then bounded by that resolution."
+        );
+    }
+}
+
+/// The cheapest resolution within the tolerance of the finest run on both measures.
+fn cheapest_note(s: &mut String, opts: &ConvergenceOptions, v: &[&Row], f: &Row) {
+    let pick = v.iter().find(|r| {
+        r.status == "ok"
+            && r.dx > f.dx
+            && rel(r.rise(), f.rise()) <= opts.tol
+            && rel(r.sloshing, f.sloshing) <= opts.tol
+    });
+    let _ = match pick {
+        Some(r) => writeln!(
+            s,
+            "\n**Cheapest resolution within {:.0} % of the finest run on both measures: dx = {} mm** ({:.1} s against {:.1} s for dx = {} mm).\n",
+            100.0 * opts.tol,
+            r.dx * 1e3,
+            r.wall,
+            f.wall,
+            f.dx * 1e3
+        ),
+        None => writeln!(
+            s,
+            "\nNo resolution coarser than the finest ({} mm) is within {:.0} % on both measures.\n",
+            f.dx * 1e3,
+            100.0 * opts.tol
+        ),
+    };
+}
+
 fn report(opts: &ConvergenceOptions, base: &Design, rows: &[Row]) -> String {
     let mut s = String::new();
     let cmd = command_line(opts);
@@ -505,122 +619,15 @@ fn report(opts: &ConvergenceOptions, base: &Design, rows: &[Row]) -> String {
     let _ = writeln!(s, "![error against wall time](error_vs_time.svg)\n");
     for (name, v) in approaches(rows) {
         let _ = writeln!(s, "## {name}\n");
-        let _ = writeln!(
-            s,
-            "| dx (mm) | particles | steps | wall time (s) | status | peak H/L - rest | error | integrated sloshing | error | volume drift |"
-        );
-        let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|");
         let f = finest_ok(&v);
-        for r in &v {
-            let (ep, es) = match (f, r.status.as_str()) {
-                (Some(f), "ok") => (
-                    format!("{:.2} %", 100.0 * rel(r.rise(), f.rise())),
-                    format!("{:.2} %", 100.0 * rel(r.sloshing, f.sloshing)),
-                ),
-                _ => ("-".into(), "-".into()),
-            };
-            let status = if r.status == "ok" {
-                "ok".to_string()
-            } else {
-                format!("{}: {}", r.status, r.note)
-            };
-            let _ = writeln!(
-                s,
-                "| {:.2} | {} | {} | {:.1} | {} | {:.4} | {} | {:.4} | {} | {:.1e} |",
-                r.dx * 1e3,
-                r.fluid + r.boundary,
-                r.steps,
-                r.wall,
-                status,
-                r.rise(),
-                ep,
-                r.sloshing,
-                es,
-                r.drift
-            );
-        }
-        let ok: Vec<&&Row> = v.iter().filter(|r| r.status == "ok").collect();
+        ladder_table(&mut s, &v, f);
+        let ok: Vec<&Row> = v.iter().copied().filter(|r| r.status == "ok").collect();
         let _ = writeln!(s);
         if let (Some(f), true) = (f, ok.len() >= 3) {
-            // monotone convergence: the error against the finest run shrinks at every step and
-            // the values approach it from one side
-            let errs: Vec<f64> = ok.iter().map(|r| (r.rise() - f.rise()).abs()).collect();
-            let shrinking = errs.windows(2).all(|w| w[1] <= w[0]);
-            let side: Vec<bool> = ok[..ok.len() - 1]
-                .iter()
-                .map(|r| r.rise() < f.rise())
-                .collect();
-            let one_side = side.iter().all(|&b| b == side[0]);
-            let seq = ok
-                .iter()
-                .map(|r| format!("{:.4}", r.rise()))
-                .collect::<Vec<_>>()
-                .join(" -> ");
-            let _ = writeln!(
-                s,
-                "Peak H/L - rest as dx shrinks: {seq}. {}",
-                if shrinking && one_side {
-                    format!(
-                        "It converges monotonically, from {} (the error against the finest run shrinks at every step).",
-                        if side[0] { "below" } else { "above" }
-                    )
-                } else {
-                    "It does NOT converge monotonically: see the note below.".to_string()
-                }
-            );
-            let noise = f.dx / 4.0 / base.tank.length;
-            let n = ok.len();
-            let r = ok[n - 3].dx / ok[n - 2].dx;
-            let q = [ok[n - 3].rise(), ok[n - 2].rise(), ok[n - 1].rise()];
-            match observed_order(q, r) {
-                Some(p) if (q[1] - q[2]).abs() > noise => {
-                    let _ = writeln!(
-                        s,
-                        "Observed order from the three finest runs: p = {p:.2} (ratio {r:.2})."
-                    );
-                }
-                _ => {
-                    let _ = writeln!(
-                        s,
-                        "The two finest runs differ by {:.4}, below the gauge's resolution (dx/4 in height, {noise:.4} in H/L at the finest dx): no order of convergence can be read from them.",
-                        (q[1] - q[2]).abs()
-                    );
-                }
-            }
-            if !(shrinking && one_side) {
-                let _ = writeln!(
-                    s,
-                    "\nA non-monotone ladder here means the coarse runs sit on both sides of the \
-                     converged value, or the change per step is below the resolution of the \
-                     free-surface gauge (dx/4 in height, {noise:.4} in H/L at the finest dx): the \
-                     errors in the table are then bounded by that resolution."
-                );
-            }
+            monotone_note(&mut s, base, &ok, f);
         }
         if let Some(f) = f {
-            let pick = v.iter().find(|r| {
-                r.status == "ok"
-                    && r.dx > f.dx
-                    && rel(r.rise(), f.rise()) <= opts.tol
-                    && rel(r.sloshing, f.sloshing) <= opts.tol
-            });
-            let _ = match pick {
-                Some(r) => writeln!(
-                    s,
-                    "\n**Cheapest resolution within {:.0} % of the finest run on both measures: dx = {} mm** ({:.1} s against {:.1} s for dx = {} mm).\n",
-                    100.0 * opts.tol,
-                    r.dx * 1e3,
-                    r.wall,
-                    f.wall,
-                    f.dx * 1e3
-                ),
-                None => writeln!(
-                    s,
-                    "\nNo resolution coarser than the finest ({} mm) is within {:.0} % on both measures.\n",
-                    f.dx * 1e3,
-                    100.0 * opts.tol
-                ),
-            };
+            cheapest_note(&mut s, opts, &v, f);
         }
     }
     ranking_section(&mut s, opts, rows);
@@ -827,11 +834,17 @@ mod tests {
             rest: 0.1,
             sloshing: 0.05,
             drift: 1e-4,
-            note: "unstable at t=0.1, density".into(),
+            note: "unstable at t=0.1, density \"x\"".into(),
         };
-        let back = Row::parse(&r.csv()).unwrap();
-        assert_eq!(back.key(), r.key());
-        assert_eq!(back.note, "unstable at t=0.1; density");
-        assert_eq!(back.peak, r.peak);
+        let text = crate::io::csv::to_bytes(std::slice::from_ref(&r)).unwrap();
+        let text = String::from_utf8(text).unwrap();
+        assert!(
+            text.starts_with("part,design,density,kernel,dim,dx_m,"),
+            "{text}"
+        );
+        let back: Vec<Row> = crate::io::csv::read_str(&text, "convergence.csv").unwrap();
+        assert_eq!(back[0].key(), r.key());
+        assert_eq!(back[0].note, r.note);
+        assert_eq!(back[0].peak, r.peak);
     }
 }

@@ -7,12 +7,12 @@
 //! The matrix runs in 2D on the Rajagounder tank (the search's screening dimension); every case
 //! is a design built from a shipped base design with the changes listed in its description.
 
-use crate::tank::design::Design;
-use crate::tank::generator::{generate, Realised};
 use crate::io::atomic::write_atomic;
 use crate::sph::kernel::KernelKind;
 use crate::sph::particles::Kind;
 use crate::sph::solver::Simulation;
+use crate::tank::design::Design;
+use crate::tank::generator::{generate, Realised};
 use serde::Serialize;
 use std::fmt::Write as _;
 use std::path::Path;
@@ -538,33 +538,36 @@ pub fn run_matrix(
 }
 
 fn write_outputs(out: &Path, rs: &[CaseResult], quick: bool, wall: f64) -> Result<(), String> {
-    let mut csv = String::from("case,expect,dx_m,particles,steps,time_s,outcome,max_density_deviation,max_volume_drift,max_speed_m_s,c0_m_s,leaked_particles,work_j,energy_change_j,wall_seconds,pass,diagnosis\n");
-    for r in rs {
-        let _ = writeln!(
-            csv,
-            "{},{},{:e},{},{},{:.4},{},{:e},{:e},{:.4},{:.3},{},{:e},{:e},{:.2},{},{}",
-            r.case,
-            r.expect.name(),
-            r.dx,
-            r.particles,
-            r.steps,
-            r.time,
-            r.outcome,
-            r.max_density_deviation,
-            r.max_volume_drift,
-            r.max_speed,
-            r.c0,
-            r.leaked_particles,
-            r.work,
-            r.energy_change,
-            r.wall_seconds,
-            r.pass,
-            r.diagnosis
-                .clone()
-                .unwrap_or_default()
-                .replace([',', '\n'], ";")
-        );
-    }
+    let rows: Vec<Vec<String>> = rs
+        .iter()
+        .map(|r| {
+            vec![
+                r.case.clone(),
+                r.expect.name().to_string(),
+                format!("{:e}", r.dx),
+                r.particles.to_string(),
+                r.steps.to_string(),
+                format!("{:.4}", r.time),
+                r.outcome.clone(),
+                format!("{:e}", r.max_density_deviation),
+                format!("{:e}", r.max_volume_drift),
+                format!("{:.4}", r.max_speed),
+                format!("{:.3}", r.c0),
+                r.leaked_particles.to_string(),
+                format!("{:e}", r.work),
+                format!("{:e}", r.energy_change),
+                format!("{:.2}", r.wall_seconds),
+                r.pass.to_string(),
+                r.diagnosis.clone().unwrap_or_default(),
+            ]
+        })
+        .collect();
+    let table = crate::io::csv::Table {
+        header: "case,expect,dx_m,particles,steps,time_s,outcome,max_density_deviation,max_volume_drift,max_speed_m_s,c0_m_s,leaked_particles,work_j,energy_change_j,wall_seconds,pass,diagnosis".split(',').map(String::from).collect(),
+        rows,
+    };
+    let csv = String::from_utf8(table.to_bytes().map_err(|e| e.to_string())?)
+        .map_err(|e| e.to_string())?;
     let json = serde_json::to_string_pretty(rs).map_err(|e| e.to_string())?;
     let mut md = String::new();
     let cmd = if quick {

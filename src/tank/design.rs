@@ -199,119 +199,129 @@ impl Design {
                 format!("{} is not allowed: use 2 or 3", r.dim),
             ));
         }
-        let s = &self.solver;
-        positive("solver.h_ratio", s.h_ratio)?;
-        finite_nonneg("solver.delta", s.delta)?;
-        finite_nonneg("solver.alpha", s.alpha)?;
-        finite_nonneg("solver.viscosity", s.viscosity)?;
-        positive("solver.rho0", s.rho0)?;
-        positive("solver.gamma", s.gamma)?;
-        if let Some(c0) = s.c0 {
-            positive("solver.c0", c0)?;
-        }
-        positive("solver.c0_factor", s.c0_factor)?;
-        if !(s.cfl > 0.0 && s.cfl <= 1.0) {
-            return Err(DesignError::key(
-                "solver.cfl",
-                format!(
-                    "{} is not allowed: the Courant number must lie in (0, 1]",
-                    s.cfl
-                ),
-            ));
-        }
-        if !(s.density_band[0] > 0.0 && s.density_band[0] < 1.0 && s.density_band[1] > 1.0) {
-            return Err(DesignError::key(
-                "solver.density_band",
-                format!(
-                    "{:?} is not allowed: use [low, high] with 0 < low < 1 < high",
-                    s.density_band
-                ),
-            ));
-        }
-        positive("solver.dt_floor_ratio", s.dt_floor_ratio)?;
-        if !(0.0..=1.0).contains(&s.wall_damping) {
-            return Err(DesignError::key(
-                "solver.wall_damping",
-                format!(
-                    "{} is not allowed: use a fraction in [0, 1]",
-                    s.wall_damping
-                ),
-            ));
-        }
-        finite_nonneg("solver.damping_rate", s.damping_rate)?;
-        finite_nonneg("solver.damping_until", s.damping_until)?;
+        validate_solver(&self.solver)?;
         positive("output.interval", self.output.interval)?;
         if let Some(g) = self.output.gauge_offset {
             finite_nonneg("output.gauge_offset", g)?;
         }
-        let b = &self.baffles;
-        if b.count > 0 {
-            positive("baffles.height", b.height)?;
-            positive("baffles.thickness", b.thickness)?;
-            if b.height > t.height * (1.0 + 1e-9) {
-                return Err(DesignError::key(
-                    "baffles.height",
-                    format!("{} m is taller than the tank ({} m)", b.height, t.height),
-                ));
-            }
-            if !b.positions.is_empty() && b.positions.len() != b.count {
-                return Err(DesignError::key(
-                    "baffles.positions",
-                    format!(
-                        "{} positions given for {} baffles: give one per baffle or none",
-                        b.positions.len(),
-                        b.count
-                    ),
-                ));
-            }
-            for (k, &x) in b.positions.iter().enumerate() {
-                if !(x > 0.0 && x < t.length) {
-                    return Err(DesignError::key(
-                        "baffles.positions",
-                        format!(
-                            "baffle {k} at x = {x} m lies outside the tank (0, {}) m",
-                            t.length
-                        ),
-                    ));
-                }
-            }
-            if b.holes > 0 {
-                positive("baffles.hole_length", b.hole_length)?;
-                positive("baffles.hole_height", b.hole_height)?;
-                finite_nonneg("baffles.hole_centre_height", b.hole_centre_height)?;
-                if b.hole_height > b.height {
-                    return Err(DesignError::key(
-                        "baffles.hole_height",
-                        format!(
-                            "{} m is larger than the baffle height {} m",
-                            b.hole_height, b.height
-                        ),
-                    ));
-                }
-                let lo = b.hole_centre_height - 0.5 * b.hole_height;
-                let hi = b.hole_centre_height + 0.5 * b.hole_height;
-                if lo < -1e-12 || hi > b.height + 1e-12 {
-                    return Err(DesignError::key(
-                        "baffles.hole_centre_height",
-                        format!(
-                            "holes from z = {lo:.4} to {hi:.4} m lie outside the baffle (0 to {} m)",
-                            b.height
-                        ),
-                    ));
-                }
-                if b.holes as f64 * b.hole_length > t.width {
-                    return Err(DesignError::key(
-                        "baffles.hole_length",
-                        format!(
-                            "{} holes of {} m do not fit in the tank width {} m (they would overlap)",
-                            b.holes, b.hole_length, t.width
-                        ),
-                    ));
-                }
-            }
+        if self.baffles.count > 0 {
+            validate_baffles(&self.baffles, t)?;
         }
         Ok(())
     }
+}
+
+/// The solver options' ranges.
+fn validate_solver(s: &crate::sph::options::SolverOptions) -> Result<(), DesignError> {
+    positive("solver.h_ratio", s.h_ratio)?;
+    finite_nonneg("solver.delta", s.delta)?;
+    finite_nonneg("solver.alpha", s.alpha)?;
+    finite_nonneg("solver.viscosity", s.viscosity)?;
+    positive("solver.rho0", s.rho0)?;
+    positive("solver.gamma", s.gamma)?;
+    if let Some(c0) = s.c0 {
+        positive("solver.c0", c0)?;
+    }
+    positive("solver.c0_factor", s.c0_factor)?;
+    if !(s.cfl > 0.0 && s.cfl <= 1.0) {
+        return Err(DesignError::key(
+            "solver.cfl",
+            format!(
+                "{} is not allowed: the Courant number must lie in (0, 1]",
+                s.cfl
+            ),
+        ));
+    }
+    if !(s.density_band[0] > 0.0 && s.density_band[0] < 1.0 && s.density_band[1] > 1.0) {
+        return Err(DesignError::key(
+            "solver.density_band",
+            format!(
+                "{:?} is not allowed: use [low, high] with 0 < low < 1 < high",
+                s.density_band
+            ),
+        ));
+    }
+    positive("solver.dt_floor_ratio", s.dt_floor_ratio)?;
+    if !(0.0..=1.0).contains(&s.wall_damping) {
+        return Err(DesignError::key(
+            "solver.wall_damping",
+            format!(
+                "{} is not allowed: use a fraction in [0, 1]",
+                s.wall_damping
+            ),
+        ));
+    }
+    finite_nonneg("solver.damping_rate", s.damping_rate)?;
+    finite_nonneg("solver.damping_until", s.damping_until)?;
+    Ok(())
+}
+
+/// The baffles' ranges against the tank (what depends on dx is the generator's).
+fn validate_baffles(b: &Baffles, t: &Tank) -> Result<(), DesignError> {
+    positive("baffles.height", b.height)?;
+    positive("baffles.thickness", b.thickness)?;
+    if b.height > t.height * (1.0 + 1e-9) {
+        return Err(DesignError::key(
+            "baffles.height",
+            format!("{} m is taller than the tank ({} m)", b.height, t.height),
+        ));
+    }
+    if !b.positions.is_empty() && b.positions.len() != b.count {
+        return Err(DesignError::key(
+            "baffles.positions",
+            format!(
+                "{} positions given for {} baffles: give one per baffle or none",
+                b.positions.len(),
+                b.count
+            ),
+        ));
+    }
+    for (k, &x) in b.positions.iter().enumerate() {
+        if !(x > 0.0 && x < t.length) {
+            return Err(DesignError::key(
+                "baffles.positions",
+                format!(
+                    "baffle {k} at x = {x} m lies outside the tank (0, {}) m",
+                    t.length
+                ),
+            ));
+        }
+    }
+    if b.holes > 0 {
+        positive("baffles.hole_length", b.hole_length)?;
+        positive("baffles.hole_height", b.hole_height)?;
+        finite_nonneg("baffles.hole_centre_height", b.hole_centre_height)?;
+        if b.hole_height > b.height {
+            return Err(DesignError::key(
+                "baffles.hole_height",
+                format!(
+                    "{} m is larger than the baffle height {} m",
+                    b.hole_height, b.height
+                ),
+            ));
+        }
+        let lo = b.hole_centre_height - 0.5 * b.hole_height;
+        let hi = b.hole_centre_height + 0.5 * b.hole_height;
+        if lo < -1e-12 || hi > b.height + 1e-12 {
+            return Err(DesignError::key(
+                "baffles.hole_centre_height",
+                format!(
+                    "holes from z = {lo:.4} to {hi:.4} m lie outside the baffle (0 to {} m)",
+                    b.height
+                ),
+            ));
+        }
+        if b.holes as f64 * b.hole_length > t.width {
+            return Err(DesignError::key(
+                "baffles.hole_length",
+                format!(
+                    "{} holes of {} m do not fit in the tank width {} m (they would overlap)",
+                    b.holes, b.hole_length, t.width
+                ),
+            ));
+        }
+    }
+    Ok(())
 }
 
 fn positive(key: &str, v: f64) -> Result<(), DesignError> {

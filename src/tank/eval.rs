@@ -4,16 +4,16 @@
 //! time series out) that the search calls for every candidate; [`evaluate`] adds the files of
 //! `sloshing-opt eval`.
 
+use crate::io::atomic::write_atomic;
+use crate::io::csv::{fixed, sci};
 use crate::io::input::DesignError;
+use crate::io::vtk::{self, FrameSeries};
+use crate::sph::particles::Kind;
+use crate::sph::run::{run, Progress, RunControl, Sampling};
+use crate::sph::solver::{Instability, Simulation};
 use crate::tank::design::Design;
 use crate::tank::gauge::WallGauge;
 use crate::tank::generator::{generate, Realised};
-use crate::io::atomic::write_atomic;
-use crate::sph::particles::Kind;
-use crate::sph::solver::{Instability, Simulation};
-use crate::io::vtk::{self, FrameSeries};
-use crate::sph::run::{run, Progress, RunControl, Sampling};
-use crate::io::csv::{fixed, sci};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -239,21 +239,22 @@ fn run_dim<const D: usize>(design: &Design, opts: &RunOptions) -> Result<RunOutp
     let gauges = Gauges::<D>::new(design, &geom);
     let started = Instant::now();
     let params0 = setup.params.clone();
-    let summary = |samples: &[Sample], sim: Option<&Simulation<D>>, failure: Option<&Instability>| {
-        let (steps, time, params) = match sim {
-            Some(s) => (s.steps, s.time, &s.params),
-            None => (0, 0.0, &params0),
+    let summary =
+        |samples: &[Sample], sim: Option<&Simulation<D>>, failure: Option<&Instability>| {
+            let (steps, time, params) = match sim {
+                Some(s) => (s.steps, s.time, &s.params),
+                None => (0, 0.0, &params0),
+            };
+            let run = RunFacts {
+                counts,
+                steps,
+                time,
+                status: inst_to_status(failure),
+                gauge_x: (gauges.left.x(), gauges.right.x()),
+                started,
+            };
+            summarise(design, &geom, samples, params, &run)
         };
-        let run = RunFacts {
-            counts,
-            steps,
-            time,
-            status: inst_to_status(failure),
-            gauge_x: (gauges.left.x(), gauges.right.x()),
-            started,
-        };
-        summarise(design, &geom, samples, params, &run)
-    };
     let mut sim = match Simulation::new(setup.params, setup.particles) {
         Ok(s) => s,
         Err(inst) => {

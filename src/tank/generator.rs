@@ -9,10 +9,9 @@
 
 use crate::io::input::DesignError;
 use crate::sph::options::BoundaryMethod;
-use crate::tank::design::Design;
-use crate::sph::equations::Tait;
 use crate::sph::particles::{group, Kind, Particles};
 use crate::sph::solver::{BodyForce, Domain, Plane, Repulsion, SimParams, Wall};
+use crate::tank::design::Design;
 use nalgebra::SVector;
 use serde::{Deserialize, Serialize};
 
@@ -95,48 +94,115 @@ pub fn expected_max_speed(gravity: f64, accel: f64, depth: f64, length: f64, hei
 
 /// Generate the particles and parameters of a design in `D` dimensions at its resolution.
 pub fn generate<const D: usize>(design: &Design) -> Result<Setup<D>, DesignError> {
-    let dx = design.resolution.dx;
-    let t = &design.tank;
-    let b = &design.baffles;
-    let s = &design.solver;
-    let three = D == 3;
-    let nx = rows(t.length, dx);
-    let nz = rows(t.height, dx);
-    let ny = if three { rows(t.width, dx) } else { 1 };
-    for (key, n, what) in [
-        ("tank.length", nx, t.length),
-        ("tank.height", nz, t.height),
-        ("tank.width", ny, t.width),
-    ] {
-        if n < 4 && (three || key != "tank.width") {
+    let lat = Lattice::of(design, D == 3)?;
+    let layout = BaffleLayout::of(design, &lat)?;
+    let realised = layout.realise(design, &lat, D);
+    let params = tank_params::<D>(design, &realised);
+    let particles = tank_particles::<D>(design, &lat, &layout, &params);
+    Ok(Setup {
+        particles,
+        realised,
+        params,
+    })
+}
+
+/// The tank on the dx lattice: rows along each axis, liquid rows, wall layers.
+struct Lattice {
+    dx: f64,
+    three: bool,
+    nx: i64,
+    ny: i64,
+    nz: i64,
+    /// rows of liquid
+    nfill: i64,
+    /// wall layers: the kernel support in whole dx
+    layers: i64,
+}
+
+impl Lattice {
+    fn of(design: &Design, three: bool) -> Result<Lattice, DesignError> {
+        let dx = design.resolution.dx;
+        let t = &design.tank;
+        let s = &design.solver;
+        let nx = rows(t.length, dx);
+        let nz = rows(t.height, dx);
+        let ny = if three { rows(t.width, dx) } else { 1 };
+        for (key, n, what) in [
+            ("tank.length", nx, t.length),
+            ("tank.height", nz, t.height),
+            ("tank.width", ny, t.width),
+        ] {
+            if n < 4 && (three || key != "tank.width") {
+                return Err(refuse(
+                    key,
+                    format!(
+                        "{what} m is only {n} particle rows at dx = {dx} m: at least 4 are needed"
+                    ),
+                ));
+            }
+        }
+        let nfill = rows(t.fill * t.height, dx);
+        if nfill < 2 || nfill >= nz {
             return Err(refuse(
-                key,
-                format!("{what} m is only {n} particle rows at dx = {dx} m: at least 4 are needed"),
+                "tank.fill",
+                format!(
+                    "{} x {} m gives {nfill} particle rows of liquid at dx = {dx} m: at least 2 and fewer than the tank's {nz} are needed",
+                    t.fill, t.height
+                ),
             ));
         }
+        let support = s.kernel.support_factor() * s.h_ratio * dx;
+        let layers = (support / dx - 1e-9).ceil().max(1.0) as i64;
+        Ok(Lattice {
+            dx,
+            three,
+            nx,
+            ny,
+            nz,
+            nfill,
+            layers,
+        })
     }
-    let nfill = rows(t.fill * t.height, dx);
-    if nfill < 2 || nfill >= nz {
-        return Err(refuse(
-            "tank.fill",
-            format!(
-                "{} x {} m gives {nfill} particle rows of liquid at dx = {dx} m: at least 2 and fewer than the tank's {nz} are needed",
-                t.fill, t.height
-            ),
-        ));
-    }
-    let support = s.kernel.support_factor() * s.h_ratio * dx;
-    let layers = (support / dx - 1e-9).ceil().max(1.0) as i64;
+}
 
-    // --- baffles on the lattice ---
-    let mut columns: Vec<(i64, i64)> = Vec::new();
-    let mut baffle_rows = 0i64;
-    let mut thick = 0i64;
-    let mut hole_rows = (0i64, 0i64);
-    let mut hole_cols: Vec<(i64, i64)> = Vec::new();
-    let mut hole_len_rows = 0i64;
-    if b.count > 0 {
-        thick = rows(b.thickness, dx);
+/// The baffles on the lattice: their columns, rows and holes.
+#[derive(Default)]
+struct BaffleLayout {
+    /// [c0, c1) lattice columns of each baffle along x
+    columns: Vec<(i64, i64)>,
+    /// rows of baffle from the floor
+    baffle_rows: i64,
+    /// columns of each baffle (its thickness)
+    thick: i64,
+    /// [r0, r1) rows of the holes
+    hole_rows: (i64, i64),
+    /// [c0, c1) columns of each hole along y (3D)
+    hole_cols: Vec<(i64, i64)>,
+    /// columns of a hole along y (3D)
+    hole_len_rows: i64,
+    /// holes per baffle
+    holes: usize,
+}
+
+impl BaffleLayout {
+    fn of(design: &Design, lat: &Lattice) -> Result<BaffleLayout, DesignError> {
+        let b = &design.baffles;
+        let mut l = BaffleLayout::default();
+        if b.count == 0 {
+            return Ok(l);
+        }
+        l.columns(design, lat)?;
+        if b.holes > 0 {
+            l.holes(design, lat)?;
+        }
+        Ok(l)
+    }
+
+    /// Thickness, height and the columns of every baffle.
+    fn columns(&mut self, design: &Design, lat: &Lattice) -> Result<(), DesignError> {
+        let b = &design.baffles;
+        let (dx, nx, nz) = (lat.dx, lat.nx, lat.nz);
+        let thick = rows(b.thickness, dx);
         if thick < 2 {
             return Err(refuse(
                 "baffles.thickness",
@@ -147,7 +213,7 @@ pub fn generate<const D: usize>(design: &Design) -> Result<Setup<D>, DesignError
                 ),
             ));
         }
-        baffle_rows = rows(b.height, dx).min(nz);
+        let baffle_rows = rows(b.height, dx).min(nz);
         if baffle_rows < 1 {
             return Err(refuse(
                 "baffles.height",
@@ -167,7 +233,7 @@ pub fn generate<const D: usize>(design: &Design) -> Result<Setup<D>, DesignError
                     format!("baffle {k} at x = {xc:.4} m touches a tank wall: leave at least one particle column of liquid"),
                 ));
             }
-            if let Some(&(_, prev_end)) = columns.last() {
+            if let Some(&(_, prev_end)) = self.columns.last() {
                 if c0 <= prev_end {
                     return Err(refuse(
                         "baffles.count",
@@ -175,137 +241,164 @@ pub fn generate<const D: usize>(design: &Design) -> Result<Setup<D>, DesignError
                     ));
                 }
             }
-            columns.push((c0, c1));
+            self.columns.push((c0, c1));
         }
-        if b.holes > 0 {
-            let (open_h, what) = if three {
-                (b.hole_height, "baffles.hole_height")
-            } else {
-                // 2D: the holes collapse into one horizontal slot with the same open area per
-                // unit width as the 3D baffle, so 2D and 3D baffles pass the same flow area.
-                (
-                    b.holes as f64 * b.hole_length * b.hole_height / t.width,
-                    "baffles.hole_height",
-                )
-            };
-            let nh = rows(open_h, dx);
-            if nh < 1 {
-                return Err(refuse(
-                    what,
-                    if three {
-                        format!(
-                            "{} m is smaller than dx = {dx} m: the hole cannot be resolved",
-                            b.hole_height
-                        )
-                    } else {
-                        format!(
-                            "in 2D the {} holes of {} x {} m become a slot of the same open area per width, {open_h:.5} m high, smaller than dx = {dx} m: it cannot be resolved",
-                            b.holes, b.hole_length, b.hole_height
-                        )
-                    },
-                ));
-            }
-            let (r0, r1) = centred_range(b.hole_centre_height, nh, dx);
-            if r0 < 0 || r1 > baffle_rows {
-                return Err(refuse(
-                    "baffles.hole_centre_height",
+        self.thick = thick;
+        self.baffle_rows = baffle_rows;
+        Ok(())
+    }
+
+    /// The rows of the holes (in 2D one slot of the same open area per width) and, in 3D, the
+    /// columns of each hole across the width.
+    fn holes(&mut self, design: &Design, lat: &Lattice) -> Result<(), DesignError> {
+        let (b, t) = (&design.baffles, &design.tank);
+        let (dx, ny, three, baffle_rows) = (lat.dx, lat.ny, lat.three, self.baffle_rows);
+        self.holes = b.holes;
+        let (open_h, what) = if three {
+            (b.hole_height, "baffles.hole_height")
+        } else {
+            // 2D: the holes collapse into one horizontal slot with the same open area per
+            // unit width as the 3D baffle, so 2D and 3D baffles pass the same flow area.
+            (
+                b.holes as f64 * b.hole_length * b.hole_height / t.width,
+                "baffles.hole_height",
+            )
+        };
+        let nh = rows(open_h, dx);
+        if nh < 1 {
+            return Err(refuse(
+                what,
+                if three {
                     format!(
-                        "the hole rows {r0}..{r1} (z = {:.4} to {:.4} m) lie outside the baffle's rows 0..{baffle_rows} at dx = {dx} m",
-                        r0 as f64 * dx,
-                        r1 as f64 * dx
+                        "{} m is smaller than dx = {dx} m: the hole cannot be resolved",
+                        b.hole_height
+                    )
+                } else {
+                    format!(
+                        "in 2D the {} holes of {} x {} m become a slot of the same open area per width, {open_h:.5} m high, smaller than dx = {dx} m: it cannot be resolved",
+                        b.holes, b.hole_length, b.hole_height
+                    )
+                },
+            ));
+        }
+        let (r0, r1) = centred_range(b.hole_centre_height, nh, dx);
+        if r0 < 0 || r1 > baffle_rows {
+            return Err(refuse(
+                "baffles.hole_centre_height",
+                format!(
+                    "the hole rows {r0}..{r1} (z = {:.4} to {:.4} m) lie outside the baffle's rows 0..{baffle_rows} at dx = {dx} m",
+                    r0 as f64 * dx,
+                    r1 as f64 * dx
+                ),
+            ));
+        }
+        self.hole_rows = (r0, r1);
+        if three {
+            self.hole_len_rows = rows(b.hole_length, dx);
+            if self.hole_len_rows < 1 {
+                return Err(refuse(
+                    "baffles.hole_length",
+                    format!(
+                        "{} m is smaller than dx = {dx} m: the hole cannot be resolved",
+                        b.hole_length
                     ),
                 ));
             }
-            hole_rows = (r0, r1);
-            if three {
-                hole_len_rows = rows(b.hole_length, dx);
-                if hole_len_rows < 1 {
+            let w = ny as f64 * dx;
+            for k in 0..b.holes {
+                let yc = (k as f64 + 0.5) * w / b.holes as f64;
+                let (c0, c1) = centred_range(yc, self.hole_len_rows, dx);
+                if c0 < 0 || c1 > ny {
                     return Err(refuse(
                         "baffles.hole_length",
-                        format!(
-                            "{} m is smaller than dx = {dx} m: the hole cannot be resolved",
-                            b.hole_length
-                        ),
+                        format!("hole {k} reaches outside the tank width at dx = {dx} m"),
                     ));
                 }
-                let w = ny as f64 * dx;
-                for k in 0..b.holes {
-                    let yc = (k as f64 + 0.5) * w / b.holes as f64;
-                    let (c0, c1) = centred_range(yc, hole_len_rows, dx);
-                    if c0 < 0 || c1 > ny {
+                if let Some(&(_, e)) = self.hole_cols.last() {
+                    if c0 <= e {
                         return Err(refuse(
-                            "baffles.hole_length",
-                            format!("hole {k} reaches outside the tank width at dx = {dx} m"),
+                            "baffles.holes",
+                            format!("{} holes of {} m overlap at dx = {dx} m: leave at least one particle column between holes", b.holes, b.hole_length),
                         ));
                     }
-                    if let Some(&(_, e)) = hole_cols.last() {
-                        if c0 <= e {
-                            return Err(refuse(
-                                "baffles.holes",
-                                format!("{} holes of {} m overlap at dx = {dx} m: leave at least one particle column between holes", b.holes, b.hole_length),
-                            ));
-                        }
-                    }
-                    hole_cols.push((c0, c1));
                 }
+                self.hole_cols.push((c0, c1));
             }
         }
+        Ok(())
     }
-    let in_hole = |j: i64, k: i64| -> bool {
-        if b.holes == 0 || k < hole_rows.0 || k >= hole_rows.1 {
+
+    fn in_hole(&self, three: bool, j: i64, k: i64) -> bool {
+        if self.holes == 0 || k < self.hole_rows.0 || k >= self.hole_rows.1 {
             return false;
         }
-        !three || hole_cols.iter().any(|&(c0, c1)| j >= c0 && j < c1)
-    };
-    let baffle_at = |i: i64, j: i64, k: i64| -> bool {
-        k < baffle_rows && columns.iter().any(|&(c0, c1)| i >= c0 && i < c1) && !in_hole(j, k)
-    };
+        !three || self.hole_cols.iter().any(|&(c0, c1)| j >= c0 && j < c1)
+    }
 
-    // --- realised geometry and volume ---
-    let width = if three { ny as f64 * dx } else { t.width };
-    let hole_area = if b.holes == 0 {
-        0.0
-    } else if three {
-        b.holes as f64 * (hole_len_rows as f64 * dx) * ((hole_rows.1 - hole_rows.0) as f64 * dx)
-    } else {
-        (hole_rows.1 - hole_rows.0) as f64 * dx * width
-    };
-    let baffle_volume = b.count.min(columns.len()) as f64
-        * (thick as f64 * dx)
-        * (baffle_rows as f64 * dx * width - hole_area);
-    let fill_height = nfill as f64 * dx;
-    let realised = Realised {
-        dim: D,
-        dx,
-        length: nx as f64 * dx,
-        height: nz as f64 * dx,
-        width,
-        fill_height,
-        layers: layers as usize,
-        baffle_x: columns
-            .iter()
-            .map(|&(c0, c1)| 0.5 * (c0 + c1) as f64 * dx)
-            .collect(),
-        baffle_height: baffle_rows as f64 * dx,
-        baffle_thickness: thick as f64 * dx,
-        holes: if b.count > 0 { b.holes } else { 0 },
-        hole_length: hole_len_rows as f64 * dx,
-        hole_height: (hole_rows.1 - hole_rows.0) as f64 * dx,
-        hole_centre_height: 0.5 * (hole_rows.0 + hole_rows.1) as f64 * dx,
-        baffle_volume_m3: baffle_volume,
-    };
+    fn baffle_at(&self, three: bool, i: i64, j: i64, k: i64) -> bool {
+        k < self.baffle_rows
+            && self.columns.iter().any(|&(c0, c1)| i >= c0 && i < c1)
+            && !self.in_hole(three, j, k)
+    }
 
-    // --- parameters ---
+    /// The realised (snapped) geometry and the baffle volume.
+    fn realise(&self, design: &Design, lat: &Lattice, dim: usize) -> Realised {
+        let (b, t) = (&design.baffles, &design.tank);
+        let (dx, three) = (lat.dx, lat.three);
+        let (thick, baffle_rows, hole_rows, hole_len_rows) = (
+            self.thick,
+            self.baffle_rows,
+            self.hole_rows,
+            self.hole_len_rows,
+        );
+        let columns = &self.columns;
+        let width = if three { lat.ny as f64 * dx } else { t.width };
+        let hole_area = if b.holes == 0 {
+            0.0
+        } else if three {
+            b.holes as f64 * (hole_len_rows as f64 * dx) * ((hole_rows.1 - hole_rows.0) as f64 * dx)
+        } else {
+            (hole_rows.1 - hole_rows.0) as f64 * dx * width
+        };
+        let baffle_volume = b.count.min(columns.len()) as f64
+            * (thick as f64 * dx)
+            * (baffle_rows as f64 * dx * width - hole_area);
+        let fill_height = lat.nfill as f64 * dx;
+        Realised {
+            dim,
+            dx,
+            length: lat.nx as f64 * dx,
+            height: lat.nz as f64 * dx,
+            width,
+            fill_height,
+            layers: lat.layers as usize,
+            baffle_x: columns
+                .iter()
+                .map(|&(c0, c1)| 0.5 * (c0 + c1) as f64 * dx)
+                .collect(),
+            baffle_height: baffle_rows as f64 * dx,
+            baffle_thickness: thick as f64 * dx,
+            holes: if b.count > 0 { b.holes } else { 0 },
+            hole_length: hole_len_rows as f64 * dx,
+            hole_height: (hole_rows.1 - hole_rows.0) as f64 * dx,
+            hole_centre_height: 0.5 * (hole_rows.0 + hole_rows.1) as f64 * dx,
+            baffle_volume_m3: baffle_volume,
+        }
+    }
+}
+
+/// Solver parameters of the tank: c0 from the expected speed, reflective walls where asked,
+/// the domain the liquid must stay in.
+fn tank_params<const D: usize>(design: &Design, realised: &Realised) -> SimParams<D> {
+    let s = &design.solver;
+    let dx = realised.dx;
+    let fill_height = realised.fill_height;
+    let three = D == 3;
     let accel = design.excitation.acceleration;
     let g = design.excitation.gravity;
     let c0 = s.c0.unwrap_or_else(|| {
         s.c0_factor * expected_max_speed(g, accel, fill_height, realised.length, realised.height)
     });
-    let eos = Tait {
-        rho0: s.rho0,
-        c0,
-        gamma: s.gamma,
-    };
     let mut hi = SVector::<f64, D>::zeros();
     hi[0] = realised.length;
     if three {
@@ -355,8 +448,23 @@ pub fn generate<const D: usize>(design: &Design) -> Result<Setup<D>, DesignError
         }),
     );
     params.walls = walls;
+    params
+}
 
-    // --- particles ---
+/// The particles: walls (as deep as the kernel support), baffles and the hydrostatic liquid.
+fn tank_particles<const D: usize>(
+    design: &Design,
+    lat: &Lattice,
+    layout: &BaffleLayout,
+    params: &SimParams<D>,
+) -> Particles<D> {
+    let s = &design.solver;
+    let g = design.excitation.gravity;
+    let eos = params.eos;
+    let (dx, three, nx, ny, nz, nfill, layers) = (
+        lat.dx, lat.three, lat.nx, lat.ny, lat.nz, lat.nfill, lat.layers,
+    );
+    let fill_height = nfill as f64 * dx;
     let vol = dx.powi(D as i32);
     let mut particles = Particles::<D>::default();
     let (jlo, jhi) = if three {
@@ -397,7 +505,7 @@ pub fn generate<const D: usize>(design: &Design) -> Result<Setup<D>, DesignError
                         continue; // one layer of repulsive particles
                     }
                     particles.push(x, SVector::zeros(), rho, rho * vol, kind, group::WALL);
-                } else if baffle_at(i, j, k) {
+                } else if layout.baffle_at(three, i, j, k) {
                     particles.push(
                         x,
                         SVector::zeros(),
@@ -419,11 +527,7 @@ pub fn generate<const D: usize>(design: &Design) -> Result<Setup<D>, DesignError
             }
         }
     }
-    Ok(Setup {
-        particles,
-        realised,
-        params,
-    })
+    particles
 }
 
 #[cfg(test)]

@@ -16,7 +16,9 @@ mod integration;
 mod pair;
 mod params;
 
-pub use params::{BodyForce, DensityMethod, Domain, Instability, Plane, Repulsion, SimParams, Wall};
+pub use params::{
+    BodyForce, DensityMethod, Domain, Instability, Plane, Repulsion, SimParams, Wall,
+};
 
 use crate::sph::kernel::Kernel;
 use crate::sph::neighbours::CellGrid;

@@ -1,36 +1,28 @@
 //! What the validation cases share: reading reference data, interpolating and comparing
 //! curves, the density/kernel variants compared, and running a validation scene.
 
+use crate::io::csv::Table;
 use crate::scene::{run_loaded, Scene};
 use crate::sph::kernel::KernelKind;
 use crate::sph::options::SolverOptions;
 use crate::sph::solver::DensityMethod;
 use std::path::Path;
 
-/// Read a reference CSV (comment lines start with #, one header row).
+/// Read a reference CSV (comment lines start with #, one header row): the first two columns.
 pub fn read_reference(path: &Path) -> Result<Vec<(f64, f64)>, String> {
-    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
-    let mut out = Vec::new();
-    for (n, l) in text
-        .lines()
-        .filter(|l| !l.starts_with('#'))
-        .enumerate()
-        .skip(1)
-    {
-        let f: Vec<&str> = l.split(',').collect();
-        let (Some(a), Some(b)) = (
-            f.first().and_then(|x| x.trim().parse().ok()),
-            f.get(1).and_then(|x| x.trim().parse().ok()),
-        ) else {
-            return Err(format!(
-                "{}: data row {} is not two numbers: {l}",
-                path.display(),
-                n + 1
-            ));
-        };
-        out.push((a, b));
+    let t = Table::read_commented(path)?;
+    if t.header.len() < 2 {
+        return Err(format!("{}: two columns are needed", path.display()));
     }
-    Ok(out)
+    let (x, y) = (t.numbers(0, path)?, t.numbers(1, path)?);
+    if let Some(n) = x.iter().zip(&y).position(|(a, b)| a.is_nan() || b.is_nan()) {
+        return Err(format!(
+            "{}: data row {} is not two numbers",
+            path.display(),
+            n + 1
+        ));
+    }
+    Ok(x.into_iter().zip(y).collect())
 }
 
 /// Linear interpolation of a curve sorted by x; None outside its range.
@@ -146,21 +138,15 @@ pub fn run_scene_variant(
     let dir = scene_path.parent().unwrap_or(Path::new("."));
     let summary = run_loaded(&scene, &scene_path.display().to_string(), dir, work, true)
         .map_err(|e| e.to_string())?;
-    let text = std::fs::read_to_string(work.join("probes.csv")).map_err(|e| e.to_string())?;
-    let mut lines = text.lines();
-    let header = lines
-        .next()
-        .unwrap_or("")
-        .split(',')
-        .map(String::from)
+    let p = work.join("probes.csv");
+    let t = Table::read(&p)?;
+    let cols: Vec<Vec<f64>> = (0..t.header.len())
+        .map(|c| t.numbers(c, &p))
+        .collect::<Result<_, _>>()?;
+    let rows = (0..t.rows.len())
+        .map(|i| cols.iter().map(|c| c[i]).collect())
         .collect();
-    let rows = lines
-        .map(|l| {
-            l.split(',')
-                .map(|x| x.parse().unwrap_or(f64::NAN))
-                .collect()
-        })
-        .collect();
+    let header = t.header;
     Ok(ScenarioRun {
         scene,
         summary,
@@ -172,28 +158,21 @@ pub fn run_scene_variant(
 
 /// Two named columns of a CSV with a header row (comment lines start with #).
 pub fn read_columns(path: &Path, x: &str, y: &str) -> Result<Vec<(f64, f64)>, String> {
-    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
-    let mut lines = text.lines().filter(|l| !l.starts_with('#'));
-    let header: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
-    let col = |name: &str| {
-        header
-            .iter()
-            .position(|h| h.trim() == name)
-            .ok_or_else(|| format!("{}: no column {name} in {header:?}", path.display()))
-    };
-    let (ix, iy) = (col(x)?, col(y)?);
-    let mut out = Vec::new();
-    for l in lines {
-        let f: Vec<&str> = l.split(',').collect();
-        match (
-            f.get(ix).and_then(|v| v.trim().parse().ok()),
-            f.get(iy).and_then(|v| v.trim().parse().ok()),
-        ) {
-            (Some(a), Some(b)) => out.push((a, b)),
-            _ => return Err(format!("{}: row is not numbers: {l}", path.display())),
-        }
+    let t = Table::read_commented(path)?;
+    let (ix, iy) = (t.column(x, path)?, t.column(y, path)?);
+    let (xs, ys) = (t.numbers(ix, path)?, t.numbers(iy, path)?);
+    if let Some(n) = xs
+        .iter()
+        .zip(&ys)
+        .position(|(a, b)| a.is_nan() || b.is_nan())
+    {
+        return Err(format!(
+            "{}: data row {} is not numbers",
+            path.display(),
+            n + 1
+        ));
     }
-    Ok(out)
+    Ok(xs.into_iter().zip(ys).collect())
 }
 
 /// Write `text` into `out/name` atomically; an error names the file.

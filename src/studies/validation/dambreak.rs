@@ -2,9 +2,12 @@
 //! their Table 2 (surge front) and Table 6 (residual column), with Koshizuka & Oka's (1996) MPS
 //! run of the same instantaneous release.
 
-use super::common::{first_reach, interpolate, read_reference, rel_errors, run_scene_variant, variants};
-use crate::scene::Scene;
+use super::common::{
+    first_reach, interpolate, read_reference, rel_errors, run_scene_variant, variants,
+};
+use crate::io::csv::{fixed, Table};
 use crate::io::plot::{self, Series};
+use crate::scene::Scene;
 use crate::sph::kernel::KernelKind;
 use crate::sph::solver::DensityMethod;
 use serde::Serialize;
@@ -121,35 +124,17 @@ pub fn dambreak_variant(
     })
 }
 
-/// Run every variant and write report.md, summary.csv and two SVG figures into `out`.
-pub fn dambreak_report(
-    scene_path: &Path,
-    data: &Path,
+/// The front and column figures: every variant against Martin & Moyce's tables.
+fn dambreak_figures(
     out: &Path,
-    quiet: bool,
-    command: &str,
-) -> Result<Vec<DamBreakResult>, String> {
-    std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
-    let dim = Scene::from_file(scene_path).map_err(|e| e.to_string())?.dim;
-    let mut results = Vec::new();
-    for (k, (label, d, kern)) in variants().into_iter().enumerate() {
-        let work = out.join(format!("run-{k}"));
-        let r = dambreak_variant(scene_path, data, &label, d, kern, &work)?;
-        if !quiet {
-            eprintln!(
-                "{label}: front error mean {:.1} % max {:.1} %, height error mean {:.1} % max {:.1} %, {:.1} s",
-                100.0 * r.front_mean_rel_error, 100.0 * r.front_max_rel_error, 100.0 * r.height_mean_rel_error, 100.0 * r.height_max_rel_error, r.wall_seconds
-            );
-        }
-        let _ = std::fs::remove_dir_all(&work);
-        results.push(r);
-    }
-    let t2 = read_reference(&data.join("martin_moyce_1952_table2_surge_front_n2_2_a2.25in.csv"))?;
-    let t6 =
-        read_reference(&data.join("martin_moyce_1952_table6_residual_height_n2_2_a2.25in.csv"))?;
+    dim: usize,
+    results: &[DamBreakResult],
+    t2: &[(f64, f64)],
+    t6: Vec<(f64, f64)>,
+) -> Result<(), String> {
     let mut fs = vec![Series {
         label: "Martin & Moyce Table 2".into(),
-        points: t2.clone(),
+        points: t2.to_vec(),
         markers: true,
         colour: "black".into(),
     }];
@@ -194,7 +179,117 @@ pub fn dambreak_report(
             &hs,
         ),
     )?;
-    let mut csv = String::from("variant,dx,particles,fluid_particles,steps,wall_seconds,status,front_mean_rel_error,front_max_rel_error,front_lead_t,front_mps_mean_rel_diff,height_mean_rel_error,height_max_rel_error,max_volume_drift\n");
+    Ok(())
+}
+
+/// One row of a run's `curves-K.csv`.
+#[derive(Serialize, Default)]
+struct CurveRow {
+    #[serde(rename = "T", serialize_with = "fixed::<5, _>")]
+    t: f64,
+    #[serde(rename = "Z", serialize_with = "fixed::<5, _>")]
+    z: f64,
+    #[serde(serialize_with = "fixed::<5, _>")]
+    tau: f64,
+    #[serde(rename = "H", serialize_with = "fixed::<5, _>")]
+    h: f64,
+}
+
+/// The summary row of a variant (`summary.csv`).
+fn summary_row(r: &DamBreakResult) -> Vec<String> {
+    vec![
+        r.variant.clone(),
+        r.dx.to_string(),
+        r.particles.to_string(),
+        r.fluid_particles.to_string(),
+        r.steps.to_string(),
+        format!("{:.3}", r.wall_seconds),
+        r.status.clone(),
+        format!("{:.5}", r.front_mean_rel_error),
+        format!("{:.5}", r.front_max_rel_error),
+        format!("{:.4}", r.front_lead_t),
+        format!("{:.5}", r.front_mps_mean_rel_diff),
+        format!("{:.5}", r.height_mean_rel_error),
+        format!("{:.5}", r.height_max_rel_error),
+        format!("{:.3e}", r.max_volume_drift),
+    ]
+}
+
+/// The report's line of a variant.
+fn md_line(md: &mut String, r: &DamBreakResult) {
+    use std::fmt::Write;
+    let _ = writeln!(
+        md,
+        "| {} | {} | {} | {:.1} | {:.1} % / {:.1} % | {:.2} | {:.1} % | {:.1} % / {:.1} % | {:.1e} | {} |",
+        r.variant,
+        r.particles,
+        r.steps,
+        r.wall_seconds,
+        100.0 * r.front_mean_rel_error,
+        100.0 * r.front_max_rel_error,
+        r.front_lead_t,
+        100.0 * r.front_mps_mean_rel_diff,
+        100.0 * r.height_mean_rel_error,
+        100.0 * r.height_max_rel_error,
+        r.max_volume_drift,
+        r.status
+    );
+}
+
+/// The summary table and every run's curves.
+fn dambreak_tables(out: &Path, results: &[DamBreakResult]) -> Result<(), String> {
+    for (k, r) in results.iter().enumerate() {
+        let rows: Vec<CurveRow> = r
+            .front
+            .iter()
+            .zip(&r.height)
+            .map(|(f, h)| CurveRow {
+                t: f.0,
+                z: f.1,
+                tau: h.0,
+                h: h.1,
+            })
+            .collect();
+        let p = out.join(format!("curves-{k}.csv"));
+        crate::io::csv::write(&p, &rows).map_err(|e| format!("{}: {e}", p.display()))?;
+    }
+    let summary = Table {
+        header: "variant,dx,particles,fluid_particles,steps,wall_seconds,status,front_mean_rel_error,front_max_rel_error,front_lead_t,front_mps_mean_rel_diff,height_mean_rel_error,height_max_rel_error,max_volume_drift".split(',').map(String::from).collect(),
+        rows: results.iter().map(summary_row).collect(),
+    };
+    let p = out.join("summary.csv");
+    summary
+        .write(&p)
+        .map_err(|e| format!("{}: {e}", p.display()))
+}
+
+/// Run every variant and write report.md, summary.csv and two SVG figures into `out`.
+pub fn dambreak_report(
+    scene_path: &Path,
+    data: &Path,
+    out: &Path,
+    quiet: bool,
+    command: &str,
+) -> Result<Vec<DamBreakResult>, String> {
+    std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
+    let dim = Scene::from_file(scene_path).map_err(|e| e.to_string())?.dim;
+    let mut results = Vec::new();
+    for (k, (label, d, kern)) in variants().into_iter().enumerate() {
+        let work = out.join(format!("run-{k}"));
+        let r = dambreak_variant(scene_path, data, &label, d, kern, &work)?;
+        if !quiet {
+            eprintln!(
+                "{label}: front error mean {:.1} % max {:.1} %, height error mean {:.1} % max {:.1} %, {:.1} s",
+                100.0 * r.front_mean_rel_error, 100.0 * r.front_max_rel_error, 100.0 * r.height_mean_rel_error, 100.0 * r.height_max_rel_error, r.wall_seconds
+            );
+        }
+        let _ = std::fs::remove_dir_all(&work);
+        results.push(r);
+    }
+    let t2 = read_reference(&data.join("martin_moyce_1952_table2_surge_front_n2_2_a2.25in.csv"))?;
+    let t6 =
+        read_reference(&data.join("martin_moyce_1952_table6_residual_height_n2_2_a2.25in.csv"))?;
+    dambreak_figures(out, dim, &results, &t2, t6)?;
     let mut md = String::new();
     use std::fmt::Write;
     let _ = writeln!(
@@ -211,40 +306,7 @@ pub fn dambreak_report(
     let _ = writeln!(md, "| variant | particles | steps | wall time (s) | front error mean / max | lead in T | front vs MPS | height error mean / max | volume drift | status |");
     let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|");
     for r in &results {
-        let _ = writeln!(
-            csv,
-            "\"{}\",{},{},{},{},{:.3},{},{:.5},{:.5},{:.4},{:.5},{:.5},{:.5},{:.3e}",
-            r.variant,
-            r.dx,
-            r.particles,
-            r.fluid_particles,
-            r.steps,
-            r.wall_seconds,
-            r.status,
-            r.front_mean_rel_error,
-            r.front_max_rel_error,
-            r.front_lead_t,
-            r.front_mps_mean_rel_diff,
-            r.height_mean_rel_error,
-            r.height_max_rel_error,
-            r.max_volume_drift
-        );
-        let _ = writeln!(
-            md,
-            "| {} | {} | {} | {:.1} | {:.1} % / {:.1} % | {:.2} | {:.1} % | {:.1} % / {:.1} % | {:.1e} | {} |",
-            r.variant,
-            r.particles,
-            r.steps,
-            r.wall_seconds,
-            100.0 * r.front_mean_rel_error,
-            100.0 * r.front_max_rel_error,
-            r.front_lead_t,
-            100.0 * r.front_mps_mean_rel_diff,
-            100.0 * r.height_mean_rel_error,
-            100.0 * r.height_max_rel_error,
-            r.max_volume_drift,
-            r.status
-        );
+        md_line(&mut md, r);
     }
     for r in results.iter().filter(|r| r.failure.is_some()) {
         let _ = writeln!(
@@ -267,16 +329,7 @@ pub fn dambreak_report(
         _ => "-".into(),
     };
     let _ = writeln!(md, "\n![front](front.svg)\n\n![height](height.svg)\n\nReference scatter between transcriptions of Martin & Moyce is 1-3 % (designs/validation/data, shared README). The run releases the column instantly on a frictionless-in-effect floor (water's viscosity, no turbulence model); the experiment's front lags that from T ~ {:.2} on (it moves {:.2} a between T = {:.2} and {:.2}, the {} run {run_dz}) and keeps about the same speed afterwards; compare the column against the MPS simulation of the same idealised release. The curves of every run: `curves-K.csv`, K the row of the table from 0.", t0.0, t1.1 - t0.1, t0.0, t1.0, results[0].variant);
-    for (k, r) in results.iter().enumerate() {
-        let mut c = String::from("T,Z,tau,H\n");
-        for (f, h) in r.front.iter().zip(&r.height) {
-            let _ = writeln!(c, "{:.5},{:.5},{:.5},{:.5}", f.0, f.1, h.0, h.1);
-        }
-        crate::io::atomic::write_atomic(&out.join(format!("curves-{k}.csv")), c.as_bytes())
-            .map_err(|e| e.to_string())?;
-    }
-    crate::io::atomic::write_atomic(&out.join("summary.csv"), csv.as_bytes())
-        .map_err(|e| e.to_string())?;
+    dambreak_tables(out, &results)?;
     crate::io::atomic::write_atomic(&out.join("report.md"), md.as_bytes())
         .map_err(|e| e.to_string())?;
     Ok(results)

@@ -1,14 +1,14 @@
 //! The seed's droplet falling into a pool: crater depth, central jet, left/right symmetry,
 //! convergence with dx.
 
-use crate::sph::kernel::KernelKind;
-use crate::io::plot::{self, Series};
-use crate::sph::solver::DensityMethod;
 use super::common::{run_scene_variant, variants, write};
+use crate::io::csv::Table;
+use crate::io::plot::{self, Series};
+use crate::sph::kernel::KernelKind;
+use crate::sph::solver::DensityMethod;
 use serde::Serialize;
 use std::fmt::Write;
 use std::path::Path;
-
 
 /// The droplet case's geometry: the pool's still depth and the offsets of the symmetric gauges.
 #[derive(Clone, Debug, Serialize)]
@@ -122,18 +122,42 @@ pub fn droplet_run(
     })
 }
 
-/// The droplet case: each scene (2D, 3D) with every variant at its own dx, and the default
-/// variant of the first scene on the `ladder` of dx; report.md, summary.csv, curves and figures
-/// into `out`.
-pub fn droplet_report(
+/// The droplet's summary row (`summary.csv`).
+fn summary_row(set: &str, r: &DropletResult) -> Vec<String> {
+    vec![
+        set.to_string(),
+        r.dim.to_string(),
+        r.variant.clone(),
+        r.dx.to_string(),
+        r.particles.to_string(),
+        r.steps.to_string(),
+        format!("{:.3}", r.wall_seconds),
+        r.status.clone(),
+        format!("{:.5e}", r.crater_depth),
+        format!("{:.5}", r.crater_time),
+        format!("{:.5e}", r.jet_height),
+        format!("{:.5}", r.jet_time),
+        format!("{:.3e}", r.max_asymmetry),
+        format!("{:.3e}", r.max_volume_drift),
+    ]
+}
+
+fn summary_header() -> Vec<String> {
+    "set,dim,variant,dx,particles,steps,wall_seconds,status,crater_depth,crater_time,jet_height,jet_time,max_asymmetry,max_volume_drift"
+        .split(',')
+        .map(String::from)
+        .collect()
+}
+
+/// Every variant of every scene, then the dx ladder of the default variant of the first scene
+/// (reusing the run at the scene's own dx).
+fn run_all(
     scenes: &[(&Path, Option<f64>)],
     geo: &DropletGeometry,
     ladder: &[f64],
     out: &Path,
     quiet: bool,
-    command: &str,
-) -> Result<Vec<DropletResult>, String> {
-    std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
+) -> Result<(Vec<DropletResult>, Vec<DropletResult>), String> {
     let mut results = Vec::new();
     let mut ladder_runs = Vec::new();
     let say = |r: &DropletResult| {
@@ -172,114 +196,74 @@ pub fn droplet_report(
             ladder_runs.push(r);
         }
     }
-    let mut csv = String::from("set,dim,variant,dx,particles,steps,wall_seconds,status,crater_depth,crater_time,jet_height,jet_time,max_asymmetry,max_volume_drift\n");
-    let row = |csv: &mut String, set: &str, r: &DropletResult| {
-        let _ = writeln!(
-            csv,
-            "{set},{},\"{}\",{},{},{},{:.3},{},{:.5e},{:.5},{:.5e},{:.5},{:.3e},{:.3e}",
-            r.dim,
-            r.variant,
-            r.dx,
-            r.particles,
-            r.steps,
-            r.wall_seconds,
-            r.status,
-            r.crater_depth,
-            r.crater_time,
-            r.jet_height,
-            r.jet_time,
-            r.max_asymmetry,
-            r.max_volume_drift
-        );
-    };
-    let mut md = String::new();
-    let _ = writeln!(md, "# Droplet falling into a pool (the seed's set-up)\n");
-    let names: Vec<String> = scenes
-        .iter()
-        .map(|s| format!("`{}`", s.0.display()))
-        .collect();
-    let _ = writeln!(md, "Scenes {}: a glass 0.06 m wide and 0.04 m high, water {} m deep (the seed does not state the depth; 0.03 m is our choice), a drop 5 mm across centred 5 mm above the surface, falling at 2.0 m/s, 0.12 s. The 3D glass is square (0.06 m x 0.06 m) and run as its half x >= 0.03 m behind a symmetry plane through the drop's centre. Reproduce with `{command}`.\n", names.join(", "), geo.depth);
-    let _ = writeln!(md, "No tabulated data exist. Crater: the deepest the surface on the centre line gets below the still surface after the impact (t >= {:.2} ms). Jet: the highest it rises above the still surface after that (the central jet, or in 2D the crown's sheets closing over the crater where they do: the curves tell which). Surface: the highest crossing of the interpolated fluid fraction 0.5 on a vertical line (splashed particles alone do not count). Asymmetry: the largest difference between the surface heights of the gauge pairs at equal distances left and right of the centre (2D: across x; 3D: across y, the direction the symmetry plane does not mirror), over all sampled times (1 ms).\n", geo.t_impact * 1e3);
-    let _ = writeln!(md, "| dim | variant | dx (mm) | particles | steps | wall time (s) | crater (mm) at t (ms) | jet (mm) at t (ms) | asymmetry (mm) | volume drift | status |");
-    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|");
-    let line = |md: &mut String, r: &DropletResult| {
+    Ok((results, ladder_runs))
+}
+
+/// One line of the variants table.
+fn variant_line(md: &mut String, r: &DropletResult) {
+    let _ = writeln!(
+        md,
+        "| {} | {} | {:.2} | {} | {} | {:.1} | {:.2} at {:.1} | {:.2} at {:.1} | {:.3} | {:.1e} | {} |",
+        r.dim,
+        r.variant,
+        r.dx * 1e3,
+        r.particles,
+        r.steps,
+        r.wall_seconds,
+        r.crater_depth * 1e3,
+        r.crater_time * 1e3,
+        r.jet_height * 1e3,
+        r.jet_time * 1e3,
+        r.max_asymmetry * 1e3,
+        r.max_volume_drift,
+        r.status
+    );
+}
+
+/// The convergence table of the dx ladder (changes against the finest run).
+fn ladder_section(md: &mut String, ladder_runs: &[DropletResult]) {
+    if ladder_runs.is_empty() {
+        return;
+    }
+    let _ = writeln!(
+        md,
+        "\n## Convergence with dx (2D, {})\n",
+        ladder_runs[0].variant
+    );
+    let _ = writeln!(md, "Changes against the finest run.\n");
+    let _ = writeln!(md, "| dx (mm) | particles | wall time (s) | crater (mm) | change | jet (mm) | change | asymmetry (mm) | volume drift | status |");
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|");
+    let fine = ladder_runs.iter().min_by(|a, b| a.dx.total_cmp(&b.dx));
+    for r in ladder_runs {
+        let (dc, dj) = match fine {
+            Some(f) => (
+                r.crater_depth / f.crater_depth - 1.0,
+                r.jet_height / f.jet_height - 1.0,
+            ),
+            None => (f64::NAN, f64::NAN),
+        };
         let _ = writeln!(
             md,
-            "| {} | {} | {:.2} | {} | {} | {:.1} | {:.2} at {:.1} | {:.2} at {:.1} | {:.3} | {:.1e} | {} |",
-            r.dim,
-            r.variant,
+            "| {:.2} | {} | {:.1} | {:.2} | {:+.1} % | {:.2} | {:+.1} % | {:.3} | {:.1e} | {} |",
             r.dx * 1e3,
             r.particles,
-            r.steps,
             r.wall_seconds,
             r.crater_depth * 1e3,
-            r.crater_time * 1e3,
+            100.0 * dc,
             r.jet_height * 1e3,
-            r.jet_time * 1e3,
+            100.0 * dj,
             r.max_asymmetry * 1e3,
             r.max_volume_drift,
             r.status
         );
-    };
-    for r in &results {
-        row(&mut csv, "variants", r);
-        line(&mut md, r);
     }
-    if !ladder_runs.is_empty() {
-        let _ = writeln!(
-            md,
-            "\n## Convergence with dx (2D, {})\n",
-            ladder_runs[0].variant
-        );
-        let _ = writeln!(md, "Changes against the finest run.\n");
-        let _ = writeln!(md, "| dx (mm) | particles | wall time (s) | crater (mm) | change | jet (mm) | change | asymmetry (mm) | volume drift | status |");
-        let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|");
-        let fine = ladder_runs
-            .iter()
-            .min_by(|a, b| a.dx.total_cmp(&b.dx))
-            .cloned();
-        for r in &ladder_runs {
-            row(&mut csv, "ladder", r);
-            let (dc, dj) = match &fine {
-                Some(f) => (
-                    r.crater_depth / f.crater_depth - 1.0,
-                    r.jet_height / f.jet_height - 1.0,
-                ),
-                None => (f64::NAN, f64::NAN),
-            };
-            let _ = writeln!(
-                md,
-                "| {:.2} | {} | {:.1} | {:.2} | {:+.1} % | {:.2} | {:+.1} % | {:.3} | {:.1e} | {} |",
-                r.dx * 1e3,
-                r.particles,
-                r.wall_seconds,
-                r.crater_depth * 1e3,
-                100.0 * dc,
-                r.jet_height * 1e3,
-                100.0 * dj,
-                r.max_asymmetry * 1e3,
-                r.max_volume_drift,
-                r.status
-            );
-        }
-    }
-    for r in results
+}
+
+/// The centre-line surface of every run: the figure and `centre.csv` (t, then one column per
+/// run).
+fn centre_curves(out: &Path, all: &[&DropletResult]) -> Result<(), String> {
+    let series: Vec<Series> = all
         .iter()
-        .chain(&ladder_runs)
-        .filter(|r| r.failure.is_some())
-    {
-        let _ = writeln!(
-            md,
-            "\n`{}` ({}D, dx {:.2} mm) stopped: {}",
-            r.variant,
-            r.dim,
-            r.dx * 1e3,
-            r.failure.clone().unwrap_or_default()
-        );
-    }
-    let series: Vec<Series> = results
-        .iter()
-        .chain(&ladder_runs)
         .enumerate()
         .filter(|(_, r)| r.status == "ok")
         .map(|(k, r)| Series {
@@ -299,38 +283,94 @@ pub fn droplet_report(
             &series,
         ),
     )?;
-    let _ = writeln!(md, "\n![centre](centre.svg)\n\nCurves: `centre.csv` (t, then the centre-line surface above the still level of every run, in the order of the tables).");
-    let mut c = String::from("t");
-    let all: Vec<&DropletResult> = results.iter().chain(&ladder_runs).collect();
-    for r in &all {
-        let _ = write!(
-            c,
-            ",{}D {} dx {:.2} mm",
+    let mut table = Table {
+        header: vec!["t".into()],
+        rows: Vec::new(),
+    };
+    for r in all {
+        table.header.push(format!(
+            "{}D {} dx {:.2} mm",
             r.dim,
             r.variant.replace(',', ""),
             r.dx * 1e3
-        );
+        ));
     }
-    c.push('\n');
     let n = all.iter().map(|r| r.centre.len()).max().unwrap_or(0);
     for i in 0..n {
         let t = all
             .iter()
             .find_map(|r| r.centre.get(i).map(|p| p.0))
             .unwrap_or(f64::NAN);
-        let _ = write!(c, "{t:.4}");
-        for r in &all {
-            match r.centre.get(i) {
-                Some(p) => {
-                    let _ = write!(c, ",{:.4e}", p.1);
-                }
-                None => c.push(','),
-            }
+        let mut row = vec![format!("{t:.4}")];
+        for r in all {
+            row.push(
+                r.centre
+                    .get(i)
+                    .map(|p| format!("{:.4e}", p.1))
+                    .unwrap_or_default(),
+            );
         }
-        c.push('\n');
+        table.rows.push(row);
     }
-    write(out, "centre.csv", &c)?;
-    write(out, "summary.csv", &csv)?;
+    let p = out.join("centre.csv");
+    table.write(&p).map_err(|e| format!("{}: {e}", p.display()))
+}
+
+/// Run the droplet scenes (each with every variant) and the dx ladder, and write
+/// `report.md`, `summary.csv`, `centre.csv` and `centre.svg` into `out`.
+pub fn droplet_report(
+    scenes: &[(&Path, Option<f64>)],
+    geo: &DropletGeometry,
+    ladder: &[f64],
+    out: &Path,
+    quiet: bool,
+    command: &str,
+) -> Result<Vec<DropletResult>, String> {
+    std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
+    let (mut results, ladder_runs) = run_all(scenes, geo, ladder, out, quiet)?;
+    let mut summary = Table {
+        header: summary_header(),
+        rows: Vec::new(),
+    };
+    let mut md = String::new();
+    let _ = writeln!(md, "# Droplet falling into a pool (the seed's set-up)\n");
+    let names: Vec<String> = scenes
+        .iter()
+        .map(|s| format!("`{}`", s.0.display()))
+        .collect();
+    let _ = writeln!(md, "Scenes {}: a glass 0.06 m wide and 0.04 m high, water {} m deep (the seed does not state the depth; 0.03 m is our choice), a drop 5 mm across centred 5 mm above the surface, falling at 2.0 m/s, 0.12 s. The 3D glass is square (0.06 m x 0.06 m) and run as its half x >= 0.03 m behind a symmetry plane through the drop's centre. Reproduce with `{command}`.\n", names.join(", "), geo.depth);
+    let _ = writeln!(md, "No tabulated data exist. Crater: the deepest the surface on the centre line gets below the still surface after the impact (t >= {:.2} ms). Jet: the highest it rises above the still surface after that (the central jet, or in 2D the crown's sheets closing over the crater where they do: the curves tell which). Surface: the highest crossing of the interpolated fluid fraction 0.5 on a vertical line (splashed particles alone do not count). Asymmetry: the largest difference between the surface heights of the gauge pairs at equal distances left and right of the centre (2D: across x; 3D: across y, the direction the symmetry plane does not mirror), over all sampled times (1 ms).\n", geo.t_impact * 1e3);
+    let _ = writeln!(md, "| dim | variant | dx (mm) | particles | steps | wall time (s) | crater (mm) at t (ms) | jet (mm) at t (ms) | asymmetry (mm) | volume drift | status |");
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|");
+    for r in &results {
+        summary.rows.push(summary_row("variants", r));
+        variant_line(&mut md, r);
+    }
+    summary
+        .rows
+        .extend(ladder_runs.iter().map(|r| summary_row("ladder", r)));
+    ladder_section(&mut md, &ladder_runs);
+    for r in results
+        .iter()
+        .chain(&ladder_runs)
+        .filter(|r| r.failure.is_some())
+    {
+        let _ = writeln!(
+            md,
+            "\n`{}` ({}D, dx {:.2} mm) stopped: {}",
+            r.variant,
+            r.dim,
+            r.dx * 1e3,
+            r.failure.clone().unwrap_or_default()
+        );
+    }
+    let all: Vec<&DropletResult> = results.iter().chain(&ladder_runs).collect();
+    centre_curves(out, &all)?;
+    let _ = writeln!(md, "\n![centre](centre.svg)\n\nCurves: `centre.csv` (t, then the centre-line surface above the still level of every run, in the order of the tables).");
+    let p = out.join("summary.csv");
+    summary
+        .write(&p)
+        .map_err(|e| format!("{}: {e}", p.display()))?;
     write(out, "report.md", &md)?;
     results.extend(ladder_runs);
     Ok(results)

@@ -1,14 +1,14 @@
 //! The seed's dam break over a ramp: a column released against a 45-degree ramp of Monaghan
 //! repulsive particles; Ritter's bound before the toe, no liquid through the ramp.
 
-use crate::sph::kernel::KernelKind;
-use crate::io::plot::{self, Series};
-use crate::sph::solver::DensityMethod;
 use super::common::{run_scene_variant, variants, write};
+use crate::io::csv::{fixed, Table};
+use crate::io::plot::{self, Series};
+use crate::sph::kernel::KernelKind;
+use crate::sph::solver::DensityMethod;
 use serde::Serialize;
 use std::fmt::Write;
 use std::path::Path;
-
 
 /// Geometry of the ramp case, read from the scene's probes and first fluid box.
 #[derive(Clone, Copy, Debug, Serialize)]
@@ -108,6 +108,35 @@ pub fn ramp_run(
     Ok(r)
 }
 
+/// One row of a run's `curves-K.csv`.
+#[derive(Serialize, Default)]
+struct CurveRow {
+    #[serde(serialize_with = "fixed::<4, _>")]
+    t: f64,
+    #[serde(serialize_with = "fixed::<5, _>")]
+    ht_over_ht0: f64,
+    #[serde(serialize_with = "fixed::<5, _>")]
+    sr_over_sr0: f64,
+}
+
+/// The summary row of a variant (`summary.csv`); `toe` is the formatted time at the toe.
+fn summary_row(r: &RampResult, toe: &str) -> Vec<String> {
+    vec![
+        r.variant.clone(),
+        r.dx.to_string(),
+        r.particles.to_string(),
+        r.steps.to_string(),
+        format!("{:.3}", r.wall_seconds),
+        r.status.clone(),
+        r.max_inside_ramp.to_string(),
+        format!("{:.3e}", r.max_volume_drift),
+        toe.to_string(),
+        format!("{:.4}", r.max_ritter_ratio),
+        format!("{:.4}", r.final_ht),
+        format!("{:.4}", r.final_sr),
+    ]
+}
+
 /// Run the ramp scene with every variant; write report.md, summary.csv, curves-K.csv and two SVG
 /// figures into `out`.
 pub fn ramp_report(
@@ -164,7 +193,10 @@ pub fn ramp_report(
             &series(|c| c.2),
         ),
     )?;
-    let mut csv = String::from("variant,dx,particles,steps,wall_seconds,status,max_inside_ramp,max_volume_drift,t_toe,max_ritter_ratio,final_ht,final_sr\n");
+    let mut summary = Table {
+        header: "variant,dx,particles,steps,wall_seconds,status,max_inside_ramp,max_volume_drift,t_toe,max_ritter_ratio,final_ht,final_sr".split(',').map(String::from).collect(),
+        rows: Vec::new(),
+    };
     let mut md = String::new();
     let _ = writeln!(md, "# Dam break over a ramp (the seed's set-up), 2D\n");
     let _ = writeln!(
@@ -179,22 +211,7 @@ pub fn ramp_report(
     let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|");
     for (k, r) in results.iter().enumerate() {
         let toe = r.t_toe.map(|t| format!("{t:.3}")).unwrap_or("-".into());
-        let _ = writeln!(
-            csv,
-            "\"{}\",{},{},{},{:.3},{},{},{:.3e},{},{:.4},{:.4},{:.4}",
-            r.variant,
-            r.dx,
-            r.particles,
-            r.steps,
-            r.wall_seconds,
-            r.status,
-            r.max_inside_ramp,
-            r.max_volume_drift,
-            toe,
-            r.max_ritter_ratio,
-            r.final_ht,
-            r.final_sr
-        );
+        summary.rows.push(summary_row(r, &toe));
         let _ = writeln!(
             md,
             "| {} | {} | {} | {:.1} | {toe} | {:.3} | {:.3} | {:.2} | {} | {:.1e} | {} |",
@@ -209,11 +226,17 @@ pub fn ramp_report(
             r.max_volume_drift,
             r.status
         );
-        let mut c = String::from("t,ht_over_ht0,sr_over_sr0\n");
-        for p in &r.curve {
-            let _ = writeln!(c, "{:.4},{:.5},{:.5}", p.0, p.1, p.2);
-        }
-        write(out, &format!("curves-{k}.csv"), &c)?;
+        let rows: Vec<CurveRow> = r
+            .curve
+            .iter()
+            .map(|p| CurveRow {
+                t: p.0,
+                ht_over_ht0: p.1,
+                sr_over_sr0: p.2,
+            })
+            .collect();
+        let p = out.join(format!("curves-{k}.csv"));
+        crate::io::csv::write(&p, &rows).map_err(|e| format!("{}: {e}", p.display()))?;
     }
     for r in results.iter().filter(|r| r.failure.is_some()) {
         let _ = writeln!(
@@ -224,7 +247,10 @@ pub fn ramp_report(
         );
     }
     let _ = writeln!(md, "\n![height](height.svg)\n\n![front](front.svg)\n\nNot checked: the front against Martin & Moyce before the ramp. Their Table 2 here is for the column of height 2a (n^2 = 2); the square column (n^2 = 1) accelerates over a shorter time, so the two do not collapse at T < 2 even in M&M's scaling T = n t sqrt(g/a), and the n^2 = 1 table is not among the shipped data. The n^2 = 2 comparison is the `dambreak-2d` case. After the ramp the front is a jet of spray: SR/SR0 then follows its leading particles. Curves: `curves-K.csv`, K the row of the table from 0.");
-    write(out, "summary.csv", &csv)?;
+    let p = out.join("summary.csv");
+    summary
+        .write(&p)
+        .map_err(|e| format!("{}: {e}", p.display()))?;
     write(out, "report.md", &md)?;
     Ok(results)
 }

@@ -2,7 +2,10 @@
 //! linear transient (area discrepancy) and the seed's numbers.
 
 use super::common::{interpolate, read_columns, variants};
+use crate::io::csv::{fixed, Table};
 use crate::io::plot::{self, Series};
+use crate::sph::kernel::KernelKind;
+use crate::sph::solver::DensityMethod;
 use serde::Serialize;
 use std::path::Path;
 
@@ -107,6 +110,190 @@ pub fn area_discrepancy(
     (intervals.iter().map(|i| i.2).sum(), intervals)
 }
 
+/// One row of a run's curve CSV.
+#[derive(Serialize, Default)]
+struct CurveRow {
+    #[serde(serialize_with = "fixed::<5, _>")]
+    tau: f64,
+    #[serde(serialize_with = "fixed::<6, _>")]
+    h_over_l: f64,
+}
+
+/// Run one design with one variant at `dx`; its curve goes to `out/<name>-<density>-<kernel>.csv`.
+fn slosh_run(
+    (name, text): (&str, &str),
+    (label, density, kernel): (&str, DensityMethod, KernelKind),
+    dx: f64,
+    analytic: &[(f64, f64)],
+    out: &Path,
+) -> Result<SloshResult, String> {
+    use crate::tank::design::Design;
+    use crate::tank::eval::{run_design, RunOptions};
+    let mut d = Design::from_toml(text, &format!("{name}.toml")).map_err(|e| e.to_string())?;
+    d.resolution.dim = 2;
+    d.resolution.dx = dx;
+    d.solver.density = density;
+    d.solver.kernel = kernel;
+    let run = run_design(&d, &RunOptions::default()).map_err(|e| e.to_string())?;
+    let m = &run.metrics;
+    let g = &m.geometry;
+    let a = d.excitation.acceleration;
+    let grav = d.excitation.gravity;
+    // the compartment at the right wall: from the last baffle's face to the wall
+    let lc = match g.baffle_x.last() {
+        Some(&xb) if g.baffle_height >= g.height => g.length - xb - 0.5 * g.baffle_thickness,
+        _ => g.length,
+    };
+    let steady = (g.fill_height + a / grav * 0.5 * lc) / g.length;
+    let t_acc = d.excitation.duration.min(d.excitation.end_time);
+    let acc: Vec<f64> = run
+        .samples
+        .iter()
+        .filter(|s| s.t > 0.0 && s.t <= t_acc)
+        .map(|s| s.h_over_l)
+        .collect();
+    let mean = acc.iter().sum::<f64>() / acc.len().max(1) as f64;
+    let curve: Vec<(f64, f64)> = run.samples.iter().map(|s| (s.tau, s.h_over_l)).collect();
+    let (area, intervals) = if g.baffle_x.is_empty() {
+        let (a, i) = area_discrepancy(&curve, analytic);
+        (Some(a), i.len())
+    } else {
+        (None, 0)
+    };
+    let curve_rows: Vec<CurveRow> = curve
+        .iter()
+        .map(|&(tau, h_over_l)| CurveRow { tau, h_over_l })
+        .collect();
+    let slug = format!("{name}-{}-{}.csv", density.name(), kernel.name());
+    crate::io::csv::write(&out.join(&slug), &curve_rows).map_err(|e| format!("{slug}: {e}"))?;
+    Ok(SloshResult {
+        design: name.into(),
+        variant: label.to_string(),
+        dx: g.dx,
+        particles: m.fluid_particles + m.boundary_particles,
+        steps: m.steps,
+        wall_seconds: m.wall_seconds,
+        status: m.status.clone(),
+        failure: m.failure.clone(),
+        peak_h_over_l: m.peak_h_over_l,
+        peak_tau: m.peak_tau,
+        integrated_sloshing: m.integrated_sloshing,
+        mean_h_over_l_accelerated: mean,
+        steady_h_over_l: steady,
+        area_discrepancy: area,
+        area_intervals: intervals,
+        max_volume_drift: m.max_volume_drift,
+        curve,
+    })
+}
+
+/// The H/L figure of one design: every variant, the exact steady tilt, the linear theory (no
+/// baffle) or the seed's peak (two baffles).
+fn slosh_figure(
+    out: &Path,
+    name: &str,
+    results: &[SloshResult],
+    analytic: &[(f64, f64)],
+) -> Result<(), String> {
+    let mut series: Vec<Series> = Vec::new();
+    if name == "rajagounder-no-baffle" {
+        series.push(Series {
+            label: "linear analytic (qualitative)".into(),
+            points: analytic.to_vec(),
+            markers: false,
+            colour: "#888888".into(),
+        });
+    }
+    let mut steady = f64::NAN;
+    for (k, r) in results.iter().filter(|r| r.design == name).enumerate() {
+        steady = r.steady_h_over_l;
+        series.push(Series {
+            label: r.variant.clone(),
+            points: r.curve.clone(),
+            markers: false,
+            colour: plot::colour(k),
+        });
+    }
+    let tmax = results
+        .iter()
+        .filter(|r| r.design == name)
+        .flat_map(|r| r.curve.last().map(|p| p.0))
+        .fold(0.0, f64::max);
+    series.push(Series {
+        label: "exact steady tilt".into(),
+        points: vec![(0.0, steady), (tmax, steady)],
+        markers: false,
+        colour: "black".into(),
+    });
+    if name == "rajagounder-two-baffles" {
+        series.push(Series {
+            label: "seed: peak 0.1464 at tau 0.37".into(),
+            points: vec![(SEED_TWO_BAFFLES.1, SEED_TWO_BAFFLES.0)],
+            markers: true,
+            colour: "black".into(),
+        });
+    }
+    let svg = plot::chart(
+        &format!("Sloshing 2D, {name}: H/L at the right wall"),
+        "tau = t sqrt(a/L) (-)",
+        "H/L (-)",
+        &series,
+    );
+    crate::io::atomic::write_atomic(&out.join(format!("{name}.svg")), svg.as_bytes())
+        .map_err(|e| e.to_string())?;
+    Ok(())
+}
+
+/// The summary row of a run (`summary.csv`).
+fn summary_row(r: &SloshResult) -> Vec<String> {
+    vec![
+        r.design.clone(),
+        r.variant.clone(),
+        r.dx.to_string(),
+        r.particles.to_string(),
+        r.steps.to_string(),
+        format!("{:.3}", r.wall_seconds),
+        r.status.clone(),
+        format!("{:.5}", r.peak_h_over_l),
+        format!("{:.4}", r.peak_tau),
+        format!("{:.5}", r.integrated_sloshing),
+        format!("{:.5}", r.mean_h_over_l_accelerated),
+        format!("{:.5}", r.steady_h_over_l),
+        r.area_discrepancy
+            .map(|a| format!("{a:.5}"))
+            .unwrap_or_default(),
+        format!("{:.3e}", r.max_volume_drift),
+    ]
+}
+
+/// The report's line of a run.
+fn md_line(md: &mut String, r: &SloshResult) {
+    use std::fmt::Write;
+    let status = match &r.failure {
+        Some(f) => format!("unstable: {f}"),
+        None => r.status.clone(),
+    };
+    let _ = writeln!(
+        md,
+        "| {} | {} | {} | {:.1} | {} | {:.4} | {:.3} | {:.4} | {:.4} | {:.4} | {:+.1} % | {} | {:.1e} |",
+        r.design,
+        r.variant,
+        r.particles,
+        r.wall_seconds,
+        status,
+        r.peak_h_over_l,
+        r.peak_tau,
+        r.integrated_sloshing,
+        r.mean_h_over_l_accelerated,
+        r.steady_h_over_l,
+        100.0 * (r.mean_h_over_l_accelerated / r.steady_h_over_l - 1.0),
+        r.area_discrepancy
+            .map(|a| format!("{a:.4} ({} intervals)", r.area_intervals))
+            .unwrap_or("-".into()),
+        r.max_volume_drift
+    );
+}
+
 /// Run the no-baffle and two-baffle Rajagounder designs in 2D at `dx` with every variant and
 /// write report.md, summary.csv, one curve CSV per run and two SVG figures into `out`.
 pub fn sloshing_report(
@@ -115,8 +302,6 @@ pub fn sloshing_report(
     dx: f64,
     quiet: bool,
 ) -> Result<Vec<SloshResult>, String> {
-    use crate::tank::design::Design;
-    use crate::tank::eval::{run_design, RunOptions};
     use std::fmt::Write;
     std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
     let analytic = read_columns(
@@ -125,127 +310,25 @@ pub fn sloshing_report(
         "h_rear_over_L",
     )?;
     let mut results = Vec::new();
-    for (name, text) in SLOSH_DESIGNS {
+    for design in SLOSH_DESIGNS {
         for (label, density, kernel) in variants() {
-            let mut d =
-                Design::from_toml(text, &format!("{name}.toml")).map_err(|e| e.to_string())?;
-            d.resolution.dim = 2;
-            d.resolution.dx = dx;
-            d.solver.density = density;
-            d.solver.kernel = kernel;
-            let run = run_design(&d, &RunOptions::default()).map_err(|e| e.to_string())?;
-            let m = &run.metrics;
-            let g = &m.geometry;
-            let a = d.excitation.acceleration;
-            let grav = d.excitation.gravity;
-            // the compartment at the right wall: from the last baffle's face to the wall
-            let lc = match g.baffle_x.last() {
-                Some(&xb) if g.baffle_height >= g.height => {
-                    g.length - xb - 0.5 * g.baffle_thickness
-                }
-                _ => g.length,
-            };
-            let steady = (g.fill_height + a / grav * 0.5 * lc) / g.length;
-            let t_acc = d.excitation.duration.min(d.excitation.end_time);
-            let acc: Vec<f64> = run
-                .samples
-                .iter()
-                .filter(|s| s.t > 0.0 && s.t <= t_acc)
-                .map(|s| s.h_over_l)
-                .collect();
-            let mean = acc.iter().sum::<f64>() / acc.len().max(1) as f64;
-            let curve: Vec<(f64, f64)> = run.samples.iter().map(|s| (s.tau, s.h_over_l)).collect();
-            let (area, intervals) = if g.baffle_x.is_empty() {
-                let (a, i) = area_discrepancy(&curve, &analytic);
-                (Some(a), i.len())
-            } else {
-                (None, 0)
-            };
-            let mut csv = String::from("tau,h_over_l\n");
-            for (t, h) in &curve {
-                let _ = writeln!(csv, "{t:.5},{h:.6}");
-            }
-            let slug = format!("{name}-{}-{}.csv", density.name(), kernel.name());
-            crate::io::atomic::write_atomic(&out.join(slug), csv.as_bytes())
-                .map_err(|e| e.to_string())?;
-            let r = SloshResult {
-                design: name.into(),
-                variant: label.clone(),
-                dx: g.dx,
-                particles: m.fluid_particles + m.boundary_particles,
-                steps: m.steps,
-                wall_seconds: m.wall_seconds,
-                status: m.status.clone(),
-                failure: m.failure.clone(),
-                peak_h_over_l: m.peak_h_over_l,
-                peak_tau: m.peak_tau,
-                integrated_sloshing: m.integrated_sloshing,
-                mean_h_over_l_accelerated: mean,
-                steady_h_over_l: steady,
-                area_discrepancy: area,
-                area_intervals: intervals,
-                max_volume_drift: m.max_volume_drift,
-                curve,
-            };
+            let r = slosh_run(design, (&label, density, kernel), dx, &analytic, out)?;
             if !quiet {
                 eprintln!(
-                    "{name} {label}: peak H/L {:.4} at tau {:.3}, mean {:.4} against the steady {:.4}, {:.1} s",
-                    r.peak_h_over_l, r.peak_tau, r.mean_h_over_l_accelerated, r.steady_h_over_l, r.wall_seconds
+                    "{} {label}: peak H/L {:.4} at tau {:.3}, mean {:.4} against the steady {:.4}, {:.1} s",
+                    design.0, r.peak_h_over_l, r.peak_tau, r.mean_h_over_l_accelerated, r.steady_h_over_l, r.wall_seconds
                 );
             }
             results.push(r);
         }
     }
-    // figures
     for (name, _) in SLOSH_DESIGNS {
-        let mut series: Vec<Series> = Vec::new();
-        if name == "rajagounder-no-baffle" {
-            series.push(Series {
-                label: "linear analytic (qualitative)".into(),
-                points: analytic.clone(),
-                markers: false,
-                colour: "#888888".into(),
-            });
-        }
-        let mut steady = f64::NAN;
-        for (k, r) in results.iter().filter(|r| r.design == name).enumerate() {
-            steady = r.steady_h_over_l;
-            series.push(Series {
-                label: r.variant.clone(),
-                points: r.curve.clone(),
-                markers: false,
-                colour: plot::colour(k),
-            });
-        }
-        let tmax = results
-            .iter()
-            .filter(|r| r.design == name)
-            .flat_map(|r| r.curve.last().map(|p| p.0))
-            .fold(0.0, f64::max);
-        series.push(Series {
-            label: "exact steady tilt".into(),
-            points: vec![(0.0, steady), (tmax, steady)],
-            markers: false,
-            colour: "black".into(),
-        });
-        if name == "rajagounder-two-baffles" {
-            series.push(Series {
-                label: "seed: peak 0.1464 at tau 0.37".into(),
-                points: vec![(SEED_TWO_BAFFLES.1, SEED_TWO_BAFFLES.0)],
-                markers: true,
-                colour: "black".into(),
-            });
-        }
-        let svg = plot::chart(
-            &format!("Sloshing 2D, {name}: H/L at the right wall"),
-            "tau = t sqrt(a/L) (-)",
-            "H/L (-)",
-            &series,
-        );
-        crate::io::atomic::write_atomic(&out.join(format!("{name}.svg")), svg.as_bytes())
-            .map_err(|e| e.to_string())?;
+        slosh_figure(out, name, &results, &analytic)?;
     }
-    let mut csv = String::from("design,variant,dx,particles,steps,wall_seconds,status,peak_h_over_l,peak_tau,integrated_sloshing,mean_h_over_l_accelerated,steady_h_over_l,area_discrepancy,max_volume_drift\n");
+    let summary = Table {
+        header: "design,variant,dx,particles,steps,wall_seconds,status,peak_h_over_l,peak_tau,integrated_sloshing,mean_h_over_l_accelerated,steady_h_over_l,area_discrepancy,max_volume_drift".split(',').map(String::from).collect(),
+        rows: results.iter().map(summary_row).collect(),
+    };
     let mut md = String::new();
     let _ = writeln!(md, "# Sloshing tank, 2D: the Rajagounder designs\n");
     let _ = writeln!(md, "Tank 0.370 x 0.140 m, 25 % fill (h0 = 35 mm), a = 1.6 m/s^2 for 1 s, dx = {} mm; reproduce with `sloshing-opt validate sloshing`{}.\n", dx * 1e3, if dx > 0.003 { " --quick" } else { "" });
@@ -253,53 +336,13 @@ pub fn sloshing_report(
     let _ = writeln!(md, "| design | variant | particles | wall time (s) | status | peak H/L | tau of peak | integrated sloshing | mean H/L (accelerated) | steady tilt | error | area vs linear theory | volume drift |");
     let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for r in &results {
-        let _ = writeln!(
-            csv,
-            "{},\"{}\",{},{},{},{:.3},{},{:.5},{:.4},{:.5},{:.5},{:.5},{},{:.3e}",
-            r.design,
-            r.variant,
-            r.dx,
-            r.particles,
-            r.steps,
-            r.wall_seconds,
-            r.status,
-            r.peak_h_over_l,
-            r.peak_tau,
-            r.integrated_sloshing,
-            r.mean_h_over_l_accelerated,
-            r.steady_h_over_l,
-            r.area_discrepancy
-                .map(|a| format!("{a:.5}"))
-                .unwrap_or_default(),
-            r.max_volume_drift
-        );
-        let status = match &r.failure {
-            Some(f) => format!("unstable: {f}"),
-            None => r.status.clone(),
-        };
-        let _ = writeln!(
-            md,
-            "| {} | {} | {} | {:.1} | {} | {:.4} | {:.3} | {:.4} | {:.4} | {:.4} | {:+.1} % | {} | {:.1e} |",
-            r.design,
-            r.variant,
-            r.particles,
-            r.wall_seconds,
-            status,
-            r.peak_h_over_l,
-            r.peak_tau,
-            r.integrated_sloshing,
-            r.mean_h_over_l_accelerated,
-            r.steady_h_over_l,
-            100.0 * (r.mean_h_over_l_accelerated / r.steady_h_over_l - 1.0),
-            r.area_discrepancy
-                .map(|a| format!("{a:.4} ({} intervals)", r.area_intervals))
-                .unwrap_or("-".into()),
-            r.max_volume_drift
-        );
+        md_line(&mut md, r);
     }
     let _ = writeln!(md, "\nSeed, two baffles: peak 0.1464 at tau = 0.37, area 0.054 (our integrated sloshing is the integral of |H/L - rest| d tau over 0 <= t <= 1 s, rest = H/L at t = 0).\n\n![no baffle](rajagounder-no-baffle.svg)\n\n![two baffles](rajagounder-two-baffles.svg)");
-    crate::io::atomic::write_atomic(&out.join("summary.csv"), csv.as_bytes())
-        .map_err(|e| e.to_string())?;
+    let p = out.join("summary.csv");
+    summary
+        .write(&p)
+        .map_err(|e| format!("{}: {e}", p.display()))?;
     crate::io::atomic::write_atomic(&out.join("report.md"), md.as_bytes())
         .map_err(|e| e.to_string())?;
     Ok(results)

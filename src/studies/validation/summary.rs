@@ -121,5 +121,6 @@ pub fn summary_report(
         md,
         "\nThe 3D dam break is Martin & Moyce's column between two symmetry planes (the seed's own 3D column, L = 0.5 m over 2 s, has no reference data and is not run). Accuracy columns: dam breaks against Martin & Moyce (front Z > 1.2, T <= 3; column tau <= 3); sloshing against the exact steady tilt; the ramp against Ritter's bound and its own solid; the droplet has no reference (its convergence with dx is in its report)."
     );
-    crate::io::atomic::write_atomic(&out.join("report.md"), md.as_bytes()).map_err(|e| e.to_string())
+    crate::io::atomic::write_atomic(&out.join("report.md"), md.as_bytes())
+        .map_err(|e| e.to_string())
 }
