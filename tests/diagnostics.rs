@@ -105,8 +105,6 @@ fn time_step_collapse_is_diagnosed() {
 /// to the plane equals that of the interior.
 #[test]
 fn symmetry_plane_mirrors_the_kernel() {
-    use sloshing_opt::sph::options::SolverOptions;
-    let _ = SolverOptions::default();
     let mut s = tank();
     s.params.density = sloshing_opt::sph::solver::DensityMethod::Summation;
     s.params.shepard = false;

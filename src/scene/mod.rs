@@ -10,7 +10,7 @@ mod probes;
 mod run;
 
 pub use probes::inside_polygon;
-pub use run::{run_loaded, run_scene, RunSummary, SceneError};
+pub use run::{run_loaded, run_scene, RunSummary};
 
 use crate::io::input::DesignError;
 use crate::sph::options::SolverOptions;
@@ -340,6 +340,17 @@ pub(crate) fn vecd<const D: usize>(key: &str, v: &[f64]) -> Result<SVector<f64, 
         ));
     }
     Ok(SVector::<f64, D>::from_column_slice(v))
+}
+
+/// Errors of `run`.
+#[derive(Debug, thiserror::Error)]
+pub enum SceneError {
+    /// the scene or one of its inputs is invalid (nothing was written)
+    #[error("{0}")]
+    Input(String),
+    /// writing results failed
+    #[error("{0}")]
+    Io(String),
 }
 
 /// A scene made ready to run.

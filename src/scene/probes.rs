@@ -2,8 +2,7 @@
 //! the pressure at a point. Each is read at every output interval into one column of
 //! `probes.csv`.
 
-use super::run::SceneError;
-use super::{vecd, ProbeSpec, Scene};
+use super::{vecd, ProbeSpec, Scene, SceneError};
 use crate::io::csv::Table;
 use crate::sph::particles::Kind;
 use crate::sph::solver::{Plane, Simulation};

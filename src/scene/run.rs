@@ -2,7 +2,7 @@
 //! then `probes.csv`, the `.pvd` series and `summary.json`.
 
 use super::probes::{self, ProbeTable};
-use super::Scene;
+use super::{Scene, SceneError};
 use crate::io::atomic::write_atomic;
 use crate::io::vtk::FrameSeries;
 use crate::sph::particles::Kind;
@@ -39,17 +39,6 @@ pub struct RunSummary {
     pub failure: Option<String>,
     /// reader warnings
     pub warnings: Vec<String>,
-}
-
-/// Errors of `run`.
-#[derive(Debug, thiserror::Error)]
-pub enum SceneError {
-    /// the scene or one of its inputs is invalid (nothing was written)
-    #[error("{0}")]
-    Input(String),
-    /// writing results failed
-    #[error("{0}")]
-    Io(String),
 }
 
 /// Run a scene file into `out_dir`.

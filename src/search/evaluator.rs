@@ -3,11 +3,10 @@
 
 use super::file::{Res, SearchFile, Space};
 use super::rows::{write_rows, Row, Vars};
-use crate::io::input::DesignError;
 use crate::sph::run::Progress;
 use crate::tank::design::Design;
 use crate::tank::eval::{run_design, RunOptions, RunOutput};
-use crate::tank::generator::{generate, Realised};
+use crate::tank::generator::{realised, Realised};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::collections::HashMap;
 use std::io::IsTerminal;
@@ -42,14 +41,6 @@ pub(super) fn vars_of(d: &Design) -> Vars {
         hole_length: b.hole_length,
         hole_height: b.hole_height,
         hole_centre_height: b.hole_centre_height,
-    }
-}
-
-pub(super) fn realised(d: &Design) -> Result<Realised, DesignError> {
-    d.validate()?;
-    match d.resolution.dim {
-        2 => generate::<2>(d).map(|s| s.realised),
-        _ => generate::<3>(d).map(|s| s.realised),
     }
 }
 

@@ -1,9 +1,9 @@
 //! Search files (TOML): the design space, the method and budget, the objective, the screening
 //! and verification resolutions. Documented key by key in `docs/search-format.md`.
 
-use super::evaluator::realised;
 use crate::io::input::DesignError;
 use crate::tank::design::Design;
+use crate::tank::generator::realised;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 

@@ -157,12 +157,29 @@ mod tests {
         assert!((eos.pressure(rho) - 1000.0 * 9.81 * 0.1).abs() < 1e-6);
     }
 
+    /// Monaghan's repulsion at a few distances, against values worked by hand:
+    /// |f| = D [(r0/r)^12 - (r0/r)^4] / r with D = 2 m^2/s^2, r0 = 1 m.
     #[test]
-    fn repulsion_pushes_apart_inside_r0_only() {
-        let r = SVector::<f64, 2>::new(0.5, 0.0);
-        let f = repulsive_force(1.0, 1.0, 12, 4, &r, 0.25);
-        assert!(f[0] > 0.0);
+    fn repulsion_magnitude_and_direction() {
+        let d = 2.0;
+        // r = 0.5: (2^12 - 2^4)/0.5 = 8160, times D: 16320
+        // r = 0.8: (1.25^12 - 1.25^4)/0.8 = (14.551915 - 2.441406)/0.8 = 15.138136, times D: 30.276272
+        // r = 1.0: (1 - 1)/1 = 0 (the force vanishes at r0)
+        for (r, want) in [(0.5, 16320.0), (0.8, 30.276_272_446), (1.0 - 1e-12, 0.0)] {
+            // along a diagonal, so both components are checked
+            let dir = SVector::<f64, 2>::new(0.6, 0.8);
+            let rij = dir * r;
+            let f = repulsive_force(d, 1.0, 12, 4, &rij, r * r);
+            assert!(
+                (f.norm() - want).abs() <= 1e-6 * want.max(1.0),
+                "r = {r}: |f| = {} against {want}",
+                f.norm()
+            );
+            if want > 0.0 {
+                assert!((f.normalize() - dir).norm() < 1e-12, "f points along r_ij");
+            }
+        }
         let far = SVector::<f64, 2>::new(1.5, 0.0);
-        assert_eq!(repulsive_force(1.0, 1.0, 12, 4, &far, 2.25)[0], 0.0);
+        assert_eq!(repulsive_force(d, 1.0, 12, 4, &far, 2.25)[0], 0.0);
     }
 }

@@ -380,8 +380,11 @@ mod tests {
             let g = k.grad(x, r);
             let mut out = SVector::<f64, 4>::zeros();
             out[0] = k.w(r);
-            out[1] = g[0];
-            out[2] = g[D - 1];
+            // first moments of the gradient: int x_a dW/dx_b dV = -delta_ab (integration by
+            // parts with W = 0 on the support sphere); the diagonal terms are even functions,
+            // so they test the gradient's scale and sign, not a symmetric cancellation
+            out[1] = x[0] * g[0];
+            out[2] = x[D - 1] * g[D - 1];
             out[3] = k.laplacian(r);
             out
         });
@@ -391,10 +394,17 @@ mod tests {
             res[0],
             res[0] - 1.0
         );
-        // the gradient of W integrates to zero (odd function); scale by 1/h for a relative measure
+        // with W(support) != 0 (the truncated Gaussian) the surface term W(R) |B_R| remains:
+        // int x dW/dx = W(R) |B_R| - 1
+        let ball = if D == 3 {
+            4.0 / 3.0 * PI * s.powi(3)
+        } else {
+            PI * s * s
+        };
+        let moment = k.amplitude() * k.profile(s * k.inv_scale).0 * ball - 1.0;
         assert!(
-            res[1].abs() * h < 1e-9 && res[2].abs() * h < 1e-9,
-            "{kind:?} {D}D gradient integrates to {:e}, {:e}",
+            (res[1] - moment).abs() < 2e-3 && (res[2] - moment).abs() < 2e-3,
+            "{kind:?} {D}D: int x dW/dx = {}, int z dW/dz = {} (both must be {moment})",
             res[1],
             res[2]
         );
@@ -490,25 +500,127 @@ mod tests {
         }
     }
 
-    fn check_shape<S: Shape, const D: usize>() {
-        let k = Kernel::<D>::new(S::KIND, 0.013);
+    /// W and dW/dr written out from the papers, in r and h, independently of `profile()`.
+    fn textbook(kind: KernelKind, d3: bool, h: f64, r: f64) -> (f64, f64) {
+        let q = r / h;
+        let big_r = 2.0 * h; // support of the compact kernels
+        let s = r / big_r;
+        match kind {
+            // Monaghan & Lattanzio 1985, sigma = 10/(7 pi h^2), 1/(pi h^3)
+            KernelKind::CubicSpline => {
+                let sig = if d3 {
+                    1.0 / (PI * h.powi(3))
+                } else {
+                    10.0 / (7.0 * PI * h * h)
+                };
+                if q < 1.0 {
+                    (
+                        sig * (1.0 - 1.5 * q * q + 0.75 * q.powi(3)),
+                        sig / h * (-3.0 * q + 2.25 * q * q),
+                    )
+                } else {
+                    (
+                        sig * 0.25 * (2.0 - q).powi(3),
+                        -sig / h * 0.75 * (2.0 - q).powi(2),
+                    )
+                }
+            }
+            // Wendland C2 (Dehnen & Aly 2012 with support 2h): sigma (1 - q/2)^4 (2q + 1)
+            KernelKind::WendlandC2 => {
+                let sig = if d3 {
+                    21.0 / (16.0 * PI * h.powi(3))
+                } else {
+                    7.0 / (4.0 * PI * h * h)
+                };
+                let a = 1.0 - 0.5 * q;
+                (
+                    sig * a.powi(4) * (2.0 * q + 1.0),
+                    sig / h * (-5.0 * q * a.powi(3)),
+                )
+            }
+            // Mueller, Charypar & Gross 2003: 315/(64 pi R^9) (R^2 - r^2)^3; 2D 4/(pi R^8)
+            KernelKind::Poly6 => {
+                let sig = if d3 {
+                    315.0 / (64.0 * PI * big_r.powi(9))
+                } else {
+                    4.0 / (PI * big_r.powi(8))
+                };
+                let u = big_r * big_r - r * r;
+                (sig * u.powi(3), -6.0 * r * sig * u * u)
+            }
+            // Mueller et al. 2003: 15/(pi R^6) (R - r)^3; 2D 10/(pi R^5)
+            KernelKind::Spiky => {
+                let sig = if d3 {
+                    15.0 / (PI * big_r.powi(6))
+                } else {
+                    10.0 / (PI * big_r.powi(5))
+                };
+                (sig * (big_r - r).powi(3), -3.0 * sig * (big_r - r).powi(2))
+            }
+            // Lucy 1977: 105/(16 pi R^3) (1 + 3 r/R)(1 - r/R)^3; 2D 5/(pi R^2)
+            KernelKind::Lucy => {
+                let sig = if d3 {
+                    105.0 / (16.0 * PI * big_r.powi(3))
+                } else {
+                    5.0 / (PI * big_r * big_r)
+                };
+                (
+                    sig * (1.0 + 3.0 * s) * (1.0 - s).powi(3),
+                    sig / big_r * (-12.0 * s * (1.0 - s).powi(2)),
+                )
+            }
+            // exp(-q^2)/(pi^(D/2) h^D), renormalised over the ball of radius 3h
+            KernelKind::Gaussian => {
+                let e9 = (-9.0f64).exp();
+                let sig = if d3 {
+                    1.0 / (PI.powf(1.5) * h.powi(3)) / (ERF_3 - 6.0 / PI.sqrt() * e9)
+                } else {
+                    1.0 / (PI * h * h) / (1.0 - e9)
+                };
+                let w = sig * (-q * q).exp();
+                (w, -2.0 * q / h * w)
+            }
+        }
+    }
+
+    fn check_textbook<S: Shape, const D: usize>() {
+        let h = 0.013;
+        let k = Kernel::<D>::new(S::KIND, h);
         for i in 1..200 {
             let r = k.support() * i as f64 / 200.0;
-            let want = k.dw_dr(r) / r;
-            let got = k.dw_dr_over_r_as::<S>(r, 1.0 / r);
+            let (w, dw) = textbook(S::KIND, D == 3, h, r);
+            let scale = k.w(0.0);
             assert!(
-                (got - want).abs() <= 1e-12 * want.abs().max(1e-300),
-                "{:?} D={D} r={r}: {got} vs {want}",
-                S::KIND
+                (k.w(r) - w).abs() <= 1e-12 * scale,
+                "{:?} D={D} r={r}: W {} vs textbook {w}",
+                S::KIND,
+                k.w(r)
+            );
+            let dscale = scale / h;
+            assert!(
+                (k.dw_dr(r) - dw).abs() <= 1e-11 * dscale,
+                "{:?} D={D} r={r}: dW/dr {} vs textbook {dw}",
+                S::KIND,
+                k.dw_dr(r)
+            );
+            // the force loop's compiled form (grad W = r_ij F, F = (1/r) dW/dr)
+            let f = k.dw_dr_over_r_as::<S>(r, 1.0 / r);
+            assert!(
+                (f - dw / r).abs() <= 1e-11 * dscale / r,
+                "{:?} D={D} r={r}: (1/r) dW/dr {f} vs textbook {}",
+                S::KIND,
+                dw / r
             );
         }
     }
 
+    /// Every kernel, its derivative and the force loop's compiled form against the formulas of
+    /// the papers, evaluated independently of the kernel module's profiles.
     #[test]
-    fn compile_time_shapes_match_runtime_kernels() {
+    fn kernels_match_the_textbook_formulas() {
         fn both<S: Shape>() {
-            check_shape::<S, 2>();
-            check_shape::<S, 3>();
+            check_textbook::<S, 2>();
+            check_textbook::<S, 3>();
         }
         both::<shape::Cubic>();
         both::<shape::Wendland>();

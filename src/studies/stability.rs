@@ -22,25 +22,24 @@ const NO_BAFFLE: &str = include_str!("../../designs/rajagounder-no-baffle.toml")
 const TALL_BAFFLE: &str = include_str!("../../designs/convergence/one-tall-baffle.toml");
 const SHORT_BAFFLES: &str = include_str!("../../designs/convergence/three-short-baffles.toml");
 
-/// What a case is expected to do.
+/// The outcome a case is expected to have; the case passes only with that outcome.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Expect {
-    /// must stay stable, leak no particle and drift less than 0.5 % in volume
+    /// stays stable, leaks no particle and drifts less than 0.5 % in volume
     Hold,
-    /// the seed thesis found this combination unstable: either outcome is reported, a failure
-    /// must carry its diagnosis
-    SeedFailed,
-    /// at the edge of the method: either outcome, a failure must carry its diagnosis
-    Edge,
+    /// runs to the end but creates energy: the matrix must diagnose it as unphysical
+    Unphysical,
+    /// the solver must stop with a diagnosis (time, particle, quantity)
+    Unstable,
 }
 
 impl Expect {
     fn name(self) -> &'static str {
         match self {
             Expect::Hold => "hold",
-            Expect::SeedFailed => "seed found unstable",
-            Expect::Edge => "edge",
+            Expect::Unphysical => "unphysical (diagnosed)",
+            Expect::Unstable => "unstable (diagnosed)",
         }
     }
 }
@@ -52,22 +51,40 @@ pub struct Case {
     pub name: &'static str,
     /// what is changed from the base design
     pub what: &'static str,
-    /// expectation
+    /// the expected outcome in the full matrix (dx = 3 mm)
     pub expect: Expect,
+    /// the expected outcome in the quick subset (dx = 6 mm), where it differs
+    pub expect_quick: Expect,
     /// in the quick subset (CI)
     pub quick: bool,
 }
 
-/// The matrix.
+impl Case {
+    /// The expected outcome of the full matrix or of the quick subset.
+    pub fn expected(&self, quick: bool) -> Expect {
+        if quick {
+            self.expect_quick
+        } else {
+            self.expect
+        }
+    }
+}
+
+/// The matrix. Every case states its outcome, measured by `sloshing-opt stability` (full, 3 mm)
+/// and `--quick` (6 mm): all hold except the inviscid run, which creates 14.5 % energy at 3 mm
+/// (diagnosed as unphysical) and not at 6 mm, where the coarse lattice dissipates more. The
+/// seed found the rate density with Lucy and Spiky unstable; ours holds with both (delta-SPH,
+/// c0 = 10 x the expected speed).
 pub fn cases() -> Vec<Case> {
     use Expect::*;
     let c = |name, what, expect, quick| Case {
         name,
         what,
         expect,
+        expect_quick: expect,
         quick,
     };
-    vec![
+    let mut v = vec![
         c("accel-0.5g", "no baffle, a = 0.5 g", Hold, false),
         c("accel-1g", "no baffle, a = 1 g", Hold, true),
         c("accel-2g", "no baffle, a = 2 g", Hold, true),
@@ -140,24 +157,30 @@ pub fn cases() -> Vec<Case> {
         c(
             "inviscid",
             "no baffle, viscosity 0, artificial viscosity 0, density diffusion 0",
-            Edge,
+            Hold,
             true,
         ),
         c(
             "rate-lucy",
-            "no baffle, rate density with the Lucy kernel",
-            SeedFailed,
+            "no baffle, rate density with the Lucy kernel (the seed found it unstable)",
+            Hold,
             true,
         ),
         c(
             "rate-spiky",
-            "no baffle, rate density with the Spiky kernel",
-            SeedFailed,
+            "no baffle, rate density with the Spiky kernel (the seed found it unstable)",
+            Hold,
             true,
         ),
-        c("cfl-0.4", "no baffle, Courant number 0.4", Edge, true),
+        c("cfl-0.4", "no baffle, Courant number 0.4", Hold, true),
         c("cfl-0.1", "no baffle, Courant number 0.1", Hold, false),
-    ]
+    ];
+    for case in v.iter_mut() {
+        if case.name == "inviscid" {
+            case.expect = Unphysical;
+        }
+    }
+    v
 }
 
 /// The design of a case at spacing `dx` (m); `quick` shortens the long run.
@@ -330,7 +353,7 @@ pub fn run_case(case: &Case, dx: f64, quick: bool) -> CaseResult {
     let mut res = CaseResult {
         case: case.name.into(),
         what: case.what.into(),
-        expect: case.expect,
+        expect: case.expected(quick),
         dx,
         particles: 0,
         steps: 0,
@@ -455,8 +478,8 @@ fn finish(mut res: CaseResult, t0: Instant) -> CaseResult {
     let held = res.outcome == "stable" && res.leaked_particles == 0 && res.max_volume_drift < 0.005;
     res.pass = match res.expect {
         Expect::Hold => held,
-        // a failure must be diagnosed; a hold must be clean
-        _ => held || (res.outcome != "stable" && res.diagnosis.is_some()),
+        Expect::Unphysical => res.outcome == "unphysical" && res.diagnosis.is_some(),
+        Expect::Unstable => res.outcome == "unstable" && res.diagnosis.is_some(),
     };
     res
 }
@@ -592,9 +615,9 @@ fn write_outputs(out: &Path, rs: &[CaseResult], quick: bool, wall: f64) -> Resul
          largest speed against c0 (weak compressibility needs v/c0 well below 1); fluid particles \
          that entered a wall or a baffle by more than dx/2 (a leak); the energy balance dE = \
          d(kinetic + potential) against the work W of the felt acceleration (dE <= W: viscosity \
-         only dissipates). A case expected to hold passes if it is stable, leaks nothing, drifts \
-         less than 0.5 % and creates no energy; any other case passes if it holds the same way \
-         or fails with a diagnosis.\n"
+         only dissipates). A case passes only with its stated outcome: one expected to hold must \
+         be stable, leak nothing, drift less than 0.5 % and create no energy; one expected to be \
+         unphysical or unstable must end that way with a diagnosis.\n"
     );
     let _ = writeln!(
         md,

@@ -92,6 +92,16 @@ pub fn expected_max_speed(gravity: f64, accel: f64, depth: f64, length: f64, hei
     ritter.max(if reaches_lid { 2.0 * surge } else { surge })
 }
 
+/// The realised geometry of a design at its own resolution and dimension (the design is
+/// validated first): what a search keys its cache on and checks before it runs anything.
+pub fn realised(d: &Design) -> Result<Realised, DesignError> {
+    d.validate()?;
+    match d.resolution.dim {
+        2 => generate::<2>(d).map(|s| s.realised),
+        _ => generate::<3>(d).map(|s| s.realised),
+    }
+}
+
 /// Generate the particles and parameters of a design in `D` dimensions at its resolution.
 pub fn generate<const D: usize>(design: &Design) -> Result<Setup<D>, DesignError> {
     let lat = Lattice::of(design, D == 3)?;

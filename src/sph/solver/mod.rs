@@ -268,62 +268,97 @@ mod tests {
         Simulation::new(prm, p).unwrap()
     }
 
-    /// The pairwise loop (each pair once, added to both sides, slabs in two phases) equals a
-    /// brute-force O(N^2) gather of the same pair equations, images included.
-    #[test]
-    fn pair_loop_matches_brute_force_gather() {
-        let sim = cloud();
-        let pairs = sim.pair_terms::<shape::Cubic>();
+    /// The textbook sums of one particle: acceleration and density rate of particle i from
+    /// every particle j and every mirror image, from the equations as the papers write them
+    /// (Monaghan 1992 momentum, continuity and artificial viscosity, Morris et al. 1997
+    /// viscosity, Molteni & Colagrossi 2009 density diffusion, Monaghan 1994 repulsion), with
+    /// the predicted state the force loop reads, written without the pair terms' algebra.
+    fn textbook_sums(sim: &Simulation<3>, i: usize) -> (SVector<f64, 3>, f64) {
         let p = &sim.particles;
-        let support = sim.kernel.support();
-        let body = sim.params.body.vector::<3>(sim.time);
-        let mut scale_a: f64 = 0.0;
-        let mut scale_d: f64 = 0.0;
-        let mut reference = Vec::new();
-        for i in 0..p.len() {
-            let me = pairs.particle(i, pairs.vel[i]);
-            let (mut a, mut d) = (SVector::<f64, 3>::zeros(), 0.0);
-            for j in 0..p.len() {
-                let mut add = |rij: SVector<f64, 3>, v: SVector<f64, 3>| {
-                    let r2 = rij.norm_squared();
-                    if r2 < support * support {
-                        if let Some(o) = pairs.pair(&me, &pairs.particle(j, v), &rij, r2) {
-                            a += o.a_i;
-                            d += o.d_i;
-                        }
-                    }
-                };
-                if j != i {
-                    add(p.pos[i] - p.pos[j], pairs.vel[j]);
-                }
-                for s in &sim.params.symmetry {
-                    add(
-                        p.pos[i] - s.mirror_point(&p.pos[j]),
-                        s.mirror_vector(&pairs.vel[j]),
-                    );
-                }
+        let prm = &sim.params;
+        let k = &sim.kernel;
+        let h = k.h();
+        let c0 = prm.eos.c0;
+        let (vel, rho) = (&sim.vel_pred, &sim.rho_pred);
+        let press = |m: usize| prm.eos.pressure(rho[m]);
+        let (mut a, mut d) = (SVector::<f64, 3>::zeros(), 0.0);
+        let fluid_i = p.kind[i] == Kind::Fluid;
+        let mut add = |j: usize, xj: SVector<f64, 3>, vj: SVector<f64, 3>| {
+            let rij = p.pos[i] - xj;
+            let r = rij.norm();
+            if r == 0.0 || r >= k.support() {
+                return;
             }
-            if p.kind[i] == Kind::Fluid {
-                a += body;
-            } else {
-                a = SVector::zeros();
+            let fluid_j = p.kind[j] == Kind::Fluid;
+            if p.kind[i] == Kind::Repulsive || p.kind[j] == Kind::Repulsive {
+                let rep = &prm.repulsion;
+                if fluid_i && p.kind[j] == Kind::Repulsive && r < rep.r0 {
+                    let q = rep.r0 / r;
+                    a += rij / (r * r) * rep.d * (q.powi(rep.p1) - q.powi(rep.p2));
+                }
+                return;
             }
-            scale_a = scale_a.max(a.norm());
-            scale_d = scale_d.max(d.abs());
-            reference.push((a, d));
+            if !fluid_i && !fluid_j {
+                return;
+            }
+            let grad = rij / r * k.dw_dr(r);
+            let vij = vel[i] - vj;
+            let mj = p.mass[j];
+            d += mj * vij.dot(&grad);
+            if fluid_i && fluid_j {
+                let psi = 2.0 * (rho[j] - rho[i]) * (-rij).dot(&grad) / (r * r + 0.01 * h * h);
+                d += prm.delta * h * c0 * psi * mj / rho[j];
+            }
+            if fluid_i {
+                a -= grad * mj * (press(i) / (rho[i] * rho[i]) + press(j) / (rho[j] * rho[j]));
+                let vr = vij.dot(&rij);
+                if vr < 0.0 {
+                    let mu = h * vr / (r * r + 0.01 * h * h);
+                    let pi_ij = -prm.alpha * c0 * mu / (0.5 * (rho[i] + rho[j]));
+                    a -= grad * mj * pi_ij;
+                }
+                a += vij
+                    * (mj * 2.0 * prm.mu * rij.dot(&grad)
+                        / (rho[i] * rho[j] * (r * r + 0.01 * h * h)));
+            }
+        };
+        for j in 0..p.len() {
+            if j != i {
+                add(j, p.pos[j], vel[j]);
+            }
+            for s in &prm.symmetry {
+                add(j, s.mirror_point(&p.pos[j]), s.mirror_vector(&vel[j]));
+            }
         }
+        if fluid_i {
+            a += prm.body.vector::<3>(sim.time);
+        } else {
+            a = SVector::zeros();
+        }
+        (a, d)
+    }
+
+    /// The pairwise loop (each pair once, added to both sides, slabs in two phases, symmetry
+    /// images) equals the O(N^2) textbook sums of every particle.
+    #[test]
+    fn pair_loop_matches_the_textbook_equations() {
+        let sim = cloud();
+        let p = &sim.particles;
+        let reference: Vec<_> = (0..p.len()).map(|i| textbook_sums(&sim, i)).collect();
+        let scale_a = reference.iter().map(|r| r.0.norm()).fold(0.0, f64::max);
+        let scale_d = reference.iter().map(|r| r.1.abs()).fold(0.0, f64::max);
         assert!(scale_a > 1.0 && scale_d > 1.0, "the cloud must move");
         for (i, (a, d)) in reference.iter().enumerate() {
             assert!(
                 (sim.acc[i] - a).norm() <= 1e-10 * scale_a,
-                "particle {i} ({:?}): acceleration {:?} vs brute force {:?}",
+                "particle {i} ({:?}): acceleration {:?} vs textbook {:?}",
                 p.kind[i],
                 sim.acc[i],
                 a
             );
             assert!(
                 (sim.drho[i] - d).abs() <= 1e-10 * scale_d,
-                "particle {i}: density rate {} vs brute force {d}",
+                "particle {i}: density rate {} vs textbook {d}",
                 sim.drho[i]
             );
         }
