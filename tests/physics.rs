@@ -124,7 +124,9 @@ dim = 2
         .filter(|&k| sim.particles.kind[k] == Kind::Fluid)
         .map(|k| sim.particles.vel[k].norm())
         .fold(0.0, f64::max);
-    let limit = 0.01 * (g * depth).sqrt();
+    // measured: v_max 4.75e-4 m/s at t = 1 s (0.05 % of the shallow-water speed); the limit is
+    // about four times that
+    let limit = 0.002 * (g * depth).sqrt();
     assert!(
         vmax < limit,
         "max speed {vmax:.3e} m/s at t = 1 s, limit {limit:.3e}"
@@ -158,14 +160,16 @@ dim = 2
     let expect = 1000.0 * g * depth;
     let err = (p_floor - expect).abs() / expect;
     println!("hydrostatic: v_max {vmax:.2e} m/s (limit {limit:.2e}), floor pressure {p_floor:.1} Pa vs {expect:.1} Pa ({:+.2} %)", 100.0 * (p_floor - expect) / expect);
+    // measured: +0.05 % (981.5 Pa against 981.0 Pa); the limit is four times that
     assert!(
-        err < 0.05,
+        err < 0.002,
         "floor pressure {p_floor:.1} Pa against rho0 g H = {expect:.1} Pa ({:.2} %)",
         100.0 * err
     );
     let drift = (sim.fluid_volume() - v0) / v0;
     println!("hydrostatic: volume drift {drift:.2e}");
-    assert!(drift.abs() < 0.005, "volume drift {drift:e}");
+    // measured: 1.42e-6 over 1 s; the limit is about seven times that
+    assert!(drift.abs() < 1e-5, "volume drift {drift:e}");
     // no particle left the tank (the domain check would have stopped the run) and all are inside
     for k in 0..sim.particles.len() {
         if sim.particles.kind[k] == Kind::Fluid {

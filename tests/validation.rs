@@ -135,9 +135,11 @@ fn droplet_crater_is_symmetric() {
         r.max_volume_drift
     );
     assert_eq!(r.status, "ok", "{:?}", r.failure);
+    // measured at dx = 1 mm: 8.02 mm (results/validation/droplet-2d, ladder row 1.00 mm; 9.26 mm
+    // at 0.5 mm); the band is that value +-25 %
     assert!(
-        r.crater_depth > 0.002 && r.crater_depth < 0.03,
-        "{}",
+        r.crater_depth > 0.006 && r.crater_depth < 0.010,
+        "crater {} m, measured 8.02 mm",
         r.crater_depth
     );
     assert!(r.crater_time > 0.005, "{}", r.crater_time);
