@@ -1,6 +1,7 @@
-//! The quick stability matrix (`sloshing-opt stability --quick`): every case expected to hold
-//! stays stable, leaks no particle into a wall or a baffle, drifts less than 0.5 % in volume and
-//! creates no energy; every case that fails does so with a diagnosis.
+//! The quick stability matrix (`sloshing-opt stability --quick`): every case ends with the
+//! outcome it states (`studies::stability::cases`): a case expected to hold stays stable, leaks
+//! no particle into a wall or a baffle, drifts less than 0.5 % in volume and creates no energy;
+//! a case expected to fail does so with a diagnosis naming the time and the quantity.
 
 #[test]
 fn quick_stability_matrix_meets_its_expectations() {
