@@ -197,6 +197,9 @@ pub struct RunArgs {
     /// Output folder [default: results/runs/<scene name>].
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Refuse runs estimated to need more time steps than this [default: 1e7].
+    #[arg(long)]
+    pub max_steps: Option<f64>,
     /// Worker threads [default: all cores].
     #[arg(long)]
     pub threads: Option<usize>,
@@ -254,6 +257,9 @@ pub struct ExportArgs {
     /// Write ASCII instead of binary legacy VTK.
     #[arg(long)]
     pub ascii: bool,
+    /// Refuse runs estimated to need more time steps than this [default: 1e7].
+    #[arg(long)]
+    pub max_steps: Option<f64>,
     /// Worker threads [default: all cores].
     #[arg(long)]
     pub threads: Option<usize>,
@@ -279,6 +285,9 @@ pub struct EvalArgs {
     /// Write a VTK frame (.vtp, with a .pvd series) every N output intervals.
     #[arg(long)]
     pub vtk_every: Option<usize>,
+    /// Refuse runs estimated to need more time steps than this [default: 1e7].
+    #[arg(long)]
+    pub max_steps: Option<f64>,
     /// Worker threads [default: all cores].
     #[arg(long)]
     pub threads: Option<usize>,
@@ -332,16 +341,43 @@ fn parse_names<T: serde::de::DeserializeOwned>(
         .collect()
 }
 
+/// Run `f` in a pool of `threads` workers: 0 is refused, more than the machine's cores are
+/// capped at that number with a warning (oversubscribed workers only contend for the cores).
 fn with_threads(threads: Option<usize>, f: impl FnOnce() -> i32 + Send) -> i32 {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     match threads {
         None => f(),
-        Some(n) => match rayon::ThreadPoolBuilder::new().num_threads(n).build() {
-            Ok(pool) => pool.install(f),
-            Err(e) => {
-                eprintln!("error: --threads {n}: cannot start the thread pool: {e}");
-                EXIT_INPUT
+        Some(0) => {
+            eprintln!("error: --threads 0 is not allowed: give at least 1 (default: all {cores} cores)");
+            EXIT_INPUT
+        }
+        Some(n) => {
+            let n = if n > cores {
+                eprintln!("warning: --threads {n} is more than the {cores} cores of this machine: using {cores}");
+                cores
+            } else {
+                n
+            };
+            match rayon::ThreadPoolBuilder::new().num_threads(n).build() {
+                Ok(pool) => pool.install(f),
+                Err(e) => {
+                    eprintln!("error: --threads {n}: cannot start the thread pool: {e}");
+                    EXIT_INPUT
+                }
             }
-        },
+        }
+    }
+}
+
+/// The ceiling of estimated time steps from `--max-steps` (positive), or the default.
+fn max_steps(flag: Option<f64>) -> Result<f64, i32> {
+    match flag {
+        None => Ok(crate::sph::limits::DEFAULT_MAX_STEPS),
+        Some(n) if n > 0.0 => Ok(n),
+        Some(n) => {
+            eprintln!("error: --max-steps {n} is not allowed: give a positive number of steps");
+            Err(EXIT_INPUT)
+        }
     }
 }
 

@@ -35,7 +35,20 @@ pub(super) fn run_cmd(args: &RunArgs) -> i32 {
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from("results/runs").join(&scene.name));
-    match crate::scene::run_scene(&args.scene, &out, args.quiet) {
+    let max_steps = match max_steps(args.max_steps) {
+        Ok(n) => n,
+        Err(code) => return code,
+    };
+    // a folder that cannot be written is found before the run, not after it
+    if let Err(e) = crate::io::atomic::check_writable_dir(&out) {
+        eprintln!("error: --out {}: cannot write there: {e}", out.display());
+        return EXIT_IO;
+    }
+    let how = crate::scene::SceneRun {
+        quiet: args.quiet,
+        max_steps,
+    };
+    match crate::scene::run_scene(&args.scene, &out, how) {
         Ok(s) => {
             if !args.quiet {
                 println!(

@@ -13,7 +13,21 @@ pub(super) fn eval_cmd(args: &EvalArgs) -> i32 {
     let out_dir = args.out.clone().unwrap_or_else(|| {
         PathBuf::from("results/runs").join(format!("{}-{}d", design.name, design.resolution.dim))
     });
+    let max_steps = match max_steps(args.max_steps) {
+        Ok(n) => n,
+        Err(code) => return code,
+    };
+    if args.vtk_every == Some(0) {
+        eprintln!("error: --vtk-every 0 is not allowed: give N >= 1 (a frame every N output intervals), or leave it out for no frames");
+        return EXIT_INPUT;
+    }
+    // a folder that cannot be written is found before the run, not after it
+    if let Err(e) = crate::io::atomic::check_writable_dir(&out_dir) {
+        eprintln!("error: --out {}: cannot write there: {e}", out_dir.display());
+        return EXIT_IO;
+    }
     let opts = RunOptions {
+        max_steps,
         vtk_every: args.vtk_every,
         frames_dir: None,
         capture_peak: false,
@@ -106,8 +120,28 @@ pub(super) fn export_cmd(args: &ExportArgs) -> i32 {
             return EXIT_INPUT;
         }
     };
+    let max_steps = match max_steps(args.max_steps) {
+        Ok(n) => n,
+        Err(code) => return code,
+    };
+    use crate::io::atomic::{check_writable_file, Unwritable};
+    match check_writable_file(&args.out) {
+        Ok(()) => {}
+        Err(Unwritable::IsDir) => {
+            eprintln!(
+                "error: --out {} is a folder: give the .vtk file to write",
+                args.out.display()
+            );
+            return EXIT_INPUT;
+        }
+        Err(Unwritable::Io(e)) => {
+            eprintln!("error: --out {}: cannot write there: {e}", args.out.display());
+            return EXIT_IO;
+        }
+    }
     let opts = RunOptions {
         capture_peak: true,
+        max_steps,
         ..RunOptions::default()
     };
     match eval::run_design(&design, &opts) {

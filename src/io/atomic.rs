@@ -34,6 +34,36 @@ pub fn write_atomic_with(
     Ok(())
 }
 
+/// Create `dir` and check that a file can be written in it, before a long run produces
+/// anything to write.
+pub fn check_writable_dir(dir: &Path) -> std::io::Result<()> {
+    std::fs::create_dir_all(dir)?;
+    tempfile::tempfile_in(dir)?;
+    Ok(())
+}
+
+/// Why `path` cannot be written as a file: it is a folder (bad input), or its folder cannot be
+/// created or written (an I/O error). The folder is created.
+pub enum Unwritable {
+    /// the path names an existing folder
+    IsDir,
+    /// creating or writing in the folder failed
+    Io(std::io::Error),
+}
+
+/// Check that `path` can be written as a file before a long run: not a folder, and its folder
+/// (created here) takes a file.
+pub fn check_writable_file(path: &Path) -> Result<(), Unwritable> {
+    if path.is_dir() {
+        return Err(Unwritable::IsDir);
+    }
+    let dir = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    check_writable_dir(dir).map_err(Unwritable::Io)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -87,6 +87,23 @@ pub fn write_frame<const D: usize>(sim: &Simulation<D>, path: &Path) -> std::io:
     write_atomic(path, &buf)
 }
 
+/// Remove the frames (`frame_NNNNN.vtp`) and series (`.pvd`) an earlier run left in `dir`, so a
+/// new run into the same folder leaves no stale frame; other files are left alone.
+pub fn clear_frames(dir: &Path) -> std::io::Result<()> {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return Ok(()); // no folder: nothing to clear
+    };
+    for e in entries {
+        let p = e?.path();
+        let name = p.file_name().and_then(|n| n.to_str()).unwrap_or("");
+        let frame = name.starts_with("frame_") && name.ends_with(".vtp");
+        if (frame || name.ends_with(".pvd")) && p.is_file() {
+            std::fs::remove_file(&p)?;
+        }
+    }
+    Ok(())
+}
+
 /// A time series of frames in one folder: `frame_NNNNN.vtp` files and, at the end, the `.pvd`
 /// collection ParaView opens as one time series.
 pub struct FrameSeries {

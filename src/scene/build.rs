@@ -78,9 +78,77 @@ struct Builder<const D: usize> {
     gravity: f64,
     /// (h/dx, where it came from) of the keyword files' CSLH
     h_ratio_from_file: Option<(f64, String)>,
+    /// (first particle, source key) of every source, in order
+    sources: Vec<(usize, String)>,
 }
 
 impl<const D: usize> Builder<D> {
+    /// Particles added from now on come from `key`.
+    fn source(&mut self, key: String) {
+        self.sources.push((self.particles.len(), key));
+    }
+
+    /// The source key of particle `i`.
+    fn source_of(&self, i: usize) -> &str {
+        let k = self.sources.partition_point(|s| s.0 <= i);
+        k.checked_sub(1)
+            .map(|k| self.sources[k].1.as_str())
+            .unwrap_or("?")
+    }
+
+    /// Liquid must start where the run keeps it: on the liquid side of every reflective wall
+    /// and symmetry plane (a wall would mirror it in silently) and inside the domain.
+    fn check_liquid_inside(
+        &self,
+        walls: &[Wall<D>],
+        domain: Option<&Domain<D>>,
+    ) -> Result<(), DesignError> {
+        let p = &self.particles;
+        let planes = walls
+            .iter()
+            .map(|w| w.plane)
+            .enumerate()
+            .map(|(n, pl)| (format!("wall[{n}]"), pl))
+            .chain(
+                self.symmetry
+                    .iter()
+                    .enumerate()
+                    .map(|(n, pl)| (format!("symmetry plane {n}"), *pl)),
+            );
+        let fluid: Vec<usize> = (0..p.len()).filter(|&i| p.kind[i] == Kind::Fluid).collect();
+        for (name, pl) in planes {
+            if let Some(&i) = fluid.iter().find(|&&i| pl.distance(&p.pos[i]) < 0.0) {
+                let n = fluid.iter().filter(|&&i| pl.distance(&p.pos[i]) < 0.0).count();
+                return Err(key_err(
+                    self.source_of(i),
+                    format!(
+                        "{n} fluid particle(s) start behind {name} (point {:?}, normal {:?} into the liquid), e.g. at {:?} m: move the liquid or the wall",
+                        pl.point.as_slice(),
+                        pl.normal.as_slice(),
+                        p.pos[i].as_slice()
+                    ),
+                ));
+            }
+        }
+        if let Some(d) = domain {
+            let outside = |x: &SVector<f64, D>| {
+                (0..D).any(|a| x[a] < d.lo[a] - d.tolerance || x[a] > d.hi[a] + d.tolerance)
+            };
+            if let Some(&i) = fluid.iter().find(|&&i| outside(&p.pos[i])) {
+                return Err(key_err(
+                    self.source_of(i),
+                    format!(
+                        "a fluid particle starts at {:?} m, outside the domain {:?} .. {:?} m: enlarge [domain] or move the liquid",
+                        p.pos[i].as_slice(),
+                        d.lo.as_slice(),
+                        d.hi.as_slice()
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+
     /// The particles of keyword file `n`, with its symmetry planes, CSLH and gravity.
     fn add_kfile(
         &mut self,
@@ -385,14 +453,28 @@ fn walls<const D: usize>(scene: &Scene) -> Result<Vec<Wall<D>>, DesignError> {
 
 /// The domain check of a scene.
 fn domain<const D: usize>(scene: &Scene, dx: f64) -> Result<Option<Domain<D>>, DesignError> {
-    Ok(match &scene.domain {
-        Some(d) => Some(Domain {
-            lo: vecd::<D>("domain.min", &d.min)?,
-            hi: vecd::<D>("domain.max", &d.max)?,
-            tolerance: d.tolerance.unwrap_or(0.5 * dx),
-        }),
-        None => None,
-    })
+    let Some(d) = &scene.domain else {
+        return Ok(None);
+    };
+    let lo = vecd::<D>("domain.min", &d.min)?;
+    let hi = vecd::<D>("domain.max", &d.max)?;
+    if let Some(a) = (0..D).find(|&a| lo[a] >= hi[a]) {
+        return Err(key_err(
+            "domain",
+            format!(
+                "min {:?} is not below max {:?} along axis {a}: give min < max on every axis",
+                d.min, d.max
+            ),
+        ));
+    }
+    let tolerance = d.tolerance.unwrap_or(0.5 * dx);
+    if !(tolerance >= 0.0 && tolerance.is_finite()) {
+        return Err(key_err(
+            "domain.tolerance",
+            format!("{tolerance} is not allowed: a distance >= 0 (m)"),
+        ));
+    }
+    Ok(Some(Domain { lo, hi, tolerance }))
 }
 
 impl Scene {
@@ -408,20 +490,25 @@ impl Scene {
             symmetry: Vec::new(),
             gravity: self.body.gravity,
             h_ratio_from_file: None,
+            sources: Vec::new(),
         };
         for (n, k) in self.kfile.iter().enumerate() {
+            b.source(format!("kfile[{n}] ({})", k.path.display()));
             b.add_kfile(self, n, k, dir)?;
         }
         for (n, bx) in self.boxes.iter().enumerate() {
+            b.source(format!("box[{n}]"));
             b.add_box(n, bx)?;
         }
         for (n, sp) in self.symmetry.iter().enumerate() {
             b.add_symmetry(n, sp)?;
         }
         for (n, ball) in self.balls.iter().enumerate() {
+            b.source(format!("ball[{n}]"));
             b.add_ball(n, ball)?;
         }
         for (n, l) in self.lines.iter().enumerate() {
+            b.source(format!("line[{n}]"));
             b.add_line(n, l)?;
         }
         if b.particles.count(Kind::Fluid) == 0 {
@@ -429,6 +516,7 @@ impl Scene {
         }
         let walls = walls::<D>(self)?;
         let domain = domain::<D>(self, dx)?;
+        b.check_liquid_inside(&walls, domain.as_ref())?;
         let mut params = self.params(&b, domain);
         params.walls = walls;
         params.symmetry = b.symmetry;

@@ -124,6 +124,8 @@ struct Reader {
     master_dir: PathBuf,
     lines: Vec<Line>,
     depth: usize,
+    /// the files being read, outermost first (an include of one of them is a cycle)
+    stack: Vec<PathBuf>,
 }
 
 impl Reader {
@@ -154,21 +156,24 @@ impl Reader {
 
     /// Read a file's lines into self.lines, expanding includes; stops at *END.
     fn read(&mut self, path: &Path, inherited: Format, master: bool) -> Result<Format, KError> {
-        if self.depth > 20 {
-            return Err(self.err(
-                self.files.len().saturating_sub(1),
-                0,
-                "includes nested more than 20 deep (a cycle?)",
-            ));
-        }
         let bytes = std::fs::read(path).map_err(|e| KError {
             file: path.display().to_string(),
             line: 0,
             message: format!("cannot read: {e}"),
         })?;
+        if let Some(what) = not_text(&bytes) {
+            return Err(KError {
+                file: path.display().to_string(),
+                line: 0,
+                message: format!(
+                    "{what}: a keyword file is plain text (ASCII or UTF-8), as LS-PrePost writes it"
+                ),
+            });
+        }
         let text = String::from_utf8_lossy(&bytes).into_owned();
         let fid = self.files.len();
         self.files.push(path.to_path_buf());
+        self.stack.push(std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf()));
         let mut deck_format = inherited;
         let raw: Vec<&str> = text.lines().collect();
         let mut k = 0;
@@ -185,6 +190,7 @@ impl Reader {
                 let name = toks.next().unwrap_or("").to_ascii_uppercase();
                 let extra: Vec<String> = toks.map(|t| t.to_ascii_uppercase()).collect();
                 if name == "END" {
+                    self.stack.pop();
                     return Ok(deck_format);
                 }
                 if name == "KEYWORD" {
@@ -225,6 +231,7 @@ impl Reader {
                 format: block_format,
             });
         }
+        self.stack.pop();
         Ok(deck_format)
     }
 
@@ -295,11 +302,43 @@ impl Reader {
                     format!("*INCLUDE {fname}: file not found in {} (add the directory with *INCLUDE_PATH or include_paths)", dirs.join(", ")),
                 ));
         };
+        let canon = std::fs::canonicalize(&p).unwrap_or_else(|_| p.clone());
+        if let Some(k) = self.stack.iter().position(|f| *f == canon) {
+            let chain: Vec<String> = self.stack[k..]
+                .iter()
+                .chain(std::iter::once(&canon))
+                .map(|f| f.display().to_string())
+                .collect();
+            return Err(self.err(
+                fid,
+                name_line,
+                format!("*INCLUDE {fname}: an include cycle ({})", chain.join(" -> ")),
+            ));
+        }
+        if self.depth >= 20 {
+            return Err(self.err(
+                fid,
+                name_line,
+                format!("*INCLUDE {fname}: includes nested more than 20 deep"),
+            ));
+        }
         self.depth += 1;
         self.read(&p, block_format, false)?;
         self.depth -= 1;
         Ok(())
     }
+}
+
+/// Why bytes are not a text keyword file: a UTF-16 byte-order mark or NUL bytes (UTF-16
+/// without a mark, or binary data).
+fn not_text(bytes: &[u8]) -> Option<&'static str> {
+    if bytes.starts_with(&[0xFF, 0xFE]) || bytes.starts_with(&[0xFE, 0xFF]) {
+        return Some("UTF-16 text (byte-order mark)");
+    }
+    if bytes.iter().take(1 << 20).any(|&b| b == 0) {
+        return Some("binary data or UTF-16 text (NUL bytes)");
+    }
+    None
 }
 
 /// Field widths of a card in standard format; long and I10 formats are derived from them.
@@ -434,10 +473,14 @@ pub fn read(path: &Path, units: Units, include_paths: &[PathBuf]) -> Result<KFil
             .unwrap_or_else(|| PathBuf::from(".")),
         lines: Vec::new(),
         depth: 0,
+        stack: Vec::new(),
     };
     r.read(path, Format::Standard, true)?;
     parse(r, units)
 }
+
+/// The largest coordinate a node may have (m): beyond it a value is a units or column error.
+const MAX_COORDINATE: f64 = 1.0e9;
 
 struct Elem {
     nid: i64,
@@ -491,6 +534,8 @@ struct Parser {
     params: HashMap<String, f64>,
     nodes: HashMap<i64, [f64; 3]>,
     elems: Vec<Elem>,
+    /// node id -> (file, line) of its *ELEMENT_SPH
+    elem_seen: HashMap<i64, (usize, usize)>,
     /// section id -> (CSLH, HMIN, HMAX)
     sections: HashMap<i64, (Option<f64>, f64, f64)>,
     /// material id -> density (kg/m^3)
@@ -644,6 +689,16 @@ impl Parser {
                         * self.lf;
                 }
             }
+            if let Some(a) = (0..3).find(|&a| x[a].abs() > MAX_COORDINATE) {
+                return Err(b.e(
+                    l,
+                    format!(
+                        "node {id}: {} = {:e} m is beyond {MAX_COORDINATE:e} m: not a model coordinate (check the units and the columns)",
+                        ["X", "Y", "Z"][a],
+                        x[a]
+                    ),
+                ));
+            }
             self.nodes.insert(id, x);
         }
         Ok(())
@@ -675,6 +730,16 @@ impl Parser {
                 ));
             }
             for n in nid..=last {
+                if let Some(&(f0, l0)) = self.elem_seen.get(&n) {
+                    return Err(b.e(
+                        l,
+                        format!(
+                            "NID {n} is an SPH particle already ({}:{l0}): two particles would sit on one node",
+                            b.r.files[f0].display()
+                        ),
+                    ));
+                }
+                self.elem_seen.insert(n, loc(l));
                 self.elems.push(Elem {
                     nid: n,
                     pid,

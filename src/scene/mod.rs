@@ -10,7 +10,7 @@ mod probes;
 mod run;
 
 pub use probes::inside_polygon;
-pub use run::{run_loaded, run_scene, RunSummary};
+pub use run::{run_loaded, run_scene, RunSummary, SceneRun};
 
 use crate::io::input::DesignError;
 use crate::sph::options::SolverOptions;

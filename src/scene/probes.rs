@@ -80,14 +80,37 @@ fn height_probe<const D: usize>(
     Probe::Height(g, floor)
 }
 
-/// The probes of a scene with their column names; `file` names the scene in errors.
+/// The probes of a scene with their column names; `file` names the scene in errors. Column
+/// names must be unique; a height probe outside the particles' extent (`lo`, `hi`) gets a
+/// warning (it would read 0).
 pub(super) fn build<const D: usize>(
     scene: &Scene,
     file: &str,
+    (lo, hi): (SVector<f64, D>, SVector<f64, D>),
+    warnings: &mut Vec<String>,
 ) -> Result<Vec<(String, Probe<D>)>, SceneError> {
     let input = |e: crate::io::input::DesignError| SceneError::Input(e.in_file(file).to_string());
     let mut probes = Vec::new();
     for (n, p) in scene.probe.iter().enumerate() {
+        if let Some(k) = scene.probe[..n].iter().position(|q| q.name() == p.name()) {
+            return Err(SceneError::Input(format!(
+                "{file}: probe[{n}].name '{}' is already the name of probe[{k}]: every column of probes.csv needs its own name",
+                p.name()
+            )));
+        }
+        if let ProbeSpec::WallHeight { x, y, .. } | ProbeSpec::ColumnHeight { x, y, .. } = p {
+            let out_y = D == 3 && (*y < lo[1] || *y > hi[1]);
+            if *x < lo[0] || *x > hi[0] || out_y {
+                warnings.push(format!(
+                    "{file}: probe[{n}] '{}' at x = {x}{} m lies outside every particle (x from {:.4} to {:.4} m{}): it reads 0 until liquid gets there",
+                    p.name(),
+                    if D == 3 { format!(", y = {y}") } else { String::new() },
+                    lo[0],
+                    hi[0],
+                    if D == 3 { format!(", y from {:.4} to {:.4} m", lo[1], hi[1]) } else { String::new() }
+                ));
+            }
+        }
         let probe = match p {
             ProbeSpec::WallHeight {
                 x,

@@ -6,8 +6,10 @@ use super::{Scene, SceneError};
 use crate::io::atomic::write_atomic;
 use crate::io::vtk::FrameSeries;
 use crate::sph::particles::Kind;
+use crate::sph::limits::Estimate;
 use crate::sph::run::{run, Progress, RunControl, Sampling};
 use crate::sph::solver::Simulation;
+use nalgebra::SVector;
 use serde::Serialize;
 use std::path::Path;
 use std::time::Instant;
@@ -41,11 +43,30 @@ pub struct RunSummary {
     pub warnings: Vec<String>,
 }
 
+/// How a scene is run.
+#[derive(Clone, Copy, Debug)]
+pub struct SceneRun {
+    /// no progress output, no warnings printed
+    pub quiet: bool,
+    /// refuse runs estimated to need more time steps than this (see `sph::limits`)
+    pub max_steps: f64,
+}
+
+impl SceneRun {
+    /// Quiet, with the default ceiling of steps.
+    pub fn quiet() -> SceneRun {
+        SceneRun {
+            quiet: true,
+            max_steps: crate::sph::limits::DEFAULT_MAX_STEPS,
+        }
+    }
+}
+
 /// Run a scene file into `out_dir`.
-pub fn run_scene(path: &Path, out_dir: &Path, quiet: bool) -> Result<RunSummary, SceneError> {
+pub fn run_scene(path: &Path, out_dir: &Path, how: SceneRun) -> Result<RunSummary, SceneError> {
     let scene = Scene::from_file(path).map_err(|e| SceneError::Input(e.to_string()))?;
     let dir = path.parent().unwrap_or(Path::new("."));
-    run_loaded(&scene, &path.display().to_string(), dir, out_dir, quiet)
+    run_loaded(&scene, &path.display().to_string(), dir, out_dir, how)
 }
 
 /// Run a scene already read (and possibly modified, e.g. its solver options) from `file`, whose
@@ -55,11 +76,11 @@ pub fn run_loaded(
     file: &str,
     dir: &Path,
     out_dir: &Path,
-    quiet: bool,
+    how: SceneRun,
 ) -> Result<RunSummary, SceneError> {
     match scene.dim {
-        2 => run_dim::<2>(scene, file, dir, out_dir, quiet),
-        _ => run_dim::<3>(scene, file, dir, out_dir, quiet),
+        2 => run_dim::<2>(scene, file, dir, out_dir, how),
+        _ => run_dim::<3>(scene, file, dir, out_dir, how),
     }
 }
 
@@ -112,13 +133,27 @@ fn run_dim<const D: usize>(
     file: &str,
     dir: &Path,
     out_dir: &Path,
-    quiet: bool,
+    how: SceneRun,
 ) -> Result<RunSummary, SceneError> {
+    let quiet = how.quiet;
     let prep = scene
         .prepare::<D>(dir)
         .map_err(|e| SceneError::Input(e.in_file(file).to_string()))?;
-    let mut table = ProbeTable::new(probes::build::<D>(scene, file)?);
-    let warnings = prep.warnings.clone();
+    let est = Estimate::of(prep.particles.len(), &prep.params, scene.end_time);
+    est.check_steps(how.max_steps, scene.end_time, prep.params.eos.c0)
+        .map_err(|m| SceneError::Input(format!("{file}: end_time: {m}")))?;
+    if !quiet {
+        eprintln!("{}: {}", scene.name, est.line());
+    }
+    let mut warnings = prep.warnings.clone();
+    let bounds = prep.particles.pos.iter().fold(
+        (
+            SVector::<f64, D>::repeat(f64::INFINITY),
+            SVector::<f64, D>::repeat(f64::NEG_INFINITY),
+        ),
+        |(lo, hi), x| (lo.inf(x), hi.sup(x)),
+    );
+    let mut table = ProbeTable::new(probes::build::<D>(scene, file, bounds, &mut warnings)?);
     if !quiet {
         for w in &warnings {
             eprintln!("warning: {w}");
@@ -130,6 +165,9 @@ fn run_dim<const D: usize>(
     std::fs::create_dir_all(out_dir)
         .map_err(|e| SceneError::Io(format!("{}: {e}", out_dir.display())))?;
     let started = Instant::now();
+    // frames of an earlier run into this folder would be mixed with this run's
+    crate::io::vtk::clear_frames(&out_dir.join("frames"))
+        .map_err(|e| SceneError::Io(format!("{}: {e}", out_dir.join("frames").display())))?;
     let mut frames = FrameSeries::new(out_dir.join("frames"));
     let outcome = match Simulation::new(prep.params, prep.particles) {
         Err(e) => Outcome {

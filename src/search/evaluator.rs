@@ -5,7 +5,7 @@ use super::file::{Res, SearchFile, Space};
 use super::rows::{write_rows, Row, Vars};
 use crate::sph::run::Progress;
 use crate::tank::design::Design;
-use crate::tank::eval::{run_design, RunOptions, RunOutput};
+use crate::tank::eval::{run_design, EvalError, RunOptions, RunOutput};
 use crate::tank::generator::{realised, Realised};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::collections::HashMap;
@@ -80,6 +80,8 @@ pub struct Evaluator<'a> {
     pub(super) quiet: bool,
     pub(super) started: Instant,
     pub(super) calls: usize,
+    /// candidates run in this session (not from a resumed evaluations.csv): the ETA's rate
+    pub(super) ran_session: usize,
     pub(super) counted: std::collections::HashSet<usize>,
     /// candidate simulations allowed so far (the Nelder-Mead enumeration gives each integer
     /// combination its share)
@@ -122,6 +124,7 @@ impl<'a> Evaluator<'a> {
             quiet,
             started: Instant::now(),
             calls: 0,
+            ran_session: 0,
             counted: Default::default(),
             limit: search.budget,
         }
@@ -181,7 +184,8 @@ impl<'a> Evaluator<'a> {
             ),
         };
         let ckey = format!("{class}|{key}");
-        if let Some(&i) = self.cache.get(&ckey) {
+        let cached = self.cache.get(&ckey).copied();
+        if let Some(i) = cached {
             // a candidate found in evaluations.csv of an interrupted run counts toward the budget
             // as it did in that run, so a resumed search takes the same path
             if self.rows[i].role == "candidate"
@@ -189,8 +193,16 @@ impl<'a> Evaluator<'a> {
                 && self.counted.insert(i)
             {
                 self.candidates_done += 1;
+                if let Some(b) = &self.bar {
+                    // resumed work took no time: keep it out of the bar's rate
+                    b.set_position(self.candidates_done as u64);
+                    b.reset_eta();
+                }
             }
-            if !(capture && self.rows[i].status == "ok") {
+            let ok = self.rows[i].status == "ok";
+            // a deleted runs/NNNN.csv is run again (the run is deterministic)
+            let series_lost = ok && !self.series_path(i).exists();
+            if !(capture && ok) && !series_lost {
                 return Ok((i, None));
             }
         }
@@ -230,16 +242,23 @@ impl<'a> Evaluator<'a> {
                 );
             }
             Ok(_) => {
-                if role == "candidate" && self.candidates_done >= self.limit.min(self.search.budget)
+                if role == "candidate"
+                    && cached.is_none()
+                    && self.candidates_done >= self.limit.min(self.search.budget)
                 {
                     return Err(EvalStop::Budget);
                 }
-                let out = self.measure(&design, capture, &mut row)?;
-                output = Some(out);
+                output = self.measure(&design, capture, &mut row)?;
             }
         }
-        if let Some(&i) = self.cache.get(&ckey) {
-            // re-run only to capture the peak snapshot: keep the recorded row
+        if let Some(i) = cached {
+            // re-run to capture the peak snapshot or to restore a deleted time series: the
+            // recorded row is kept
+            if let Some(out) = &output {
+                if !self.series_path(i).exists() {
+                    self.write_series(i, out)?;
+                }
+            }
             return Ok((i, output));
         }
         let idx = self.store(row, role, ckey, output.as_ref())?;
@@ -252,13 +271,21 @@ impl<'a> Evaluator<'a> {
         design: &Design,
         capture: bool,
         row: &mut Row,
-    ) -> Result<RunOutput, EvalStop> {
+    ) -> Result<Option<RunOutput>, EvalStop> {
         let opts = RunOptions {
             capture_peak: capture,
             progress: Progress::Quiet,
             ..RunOptions::default()
         };
-        let out = run_design(design, &opts).map_err(|e| EvalStop::Error(e.to_string()))?;
+        let out = match run_design(design, &opts) {
+            Ok(out) => out,
+            // refused by a check that needs the particles (the ceiling of steps): a refused row
+            Err(EvalError::Design(e)) => {
+                row.message = e.message;
+                return Ok(None);
+            }
+            Err(e) => return Err(EvalStop::Error(e.to_string())),
+        };
         let m = &out.metrics;
         row.peak_h_over_l = m.peak_h_over_l;
         row.peak_tau = m.peak_tau;
@@ -277,7 +304,22 @@ impl<'a> Evaluator<'a> {
                 m.baffle_volume_m3,
             );
         }
-        Ok(out)
+        Ok(Some(out))
+    }
+
+    /// `runs/NNNN.csv` of row `idx`.
+    fn series_path(&self, idx: usize) -> PathBuf {
+        self.out_dir.join("runs").join(format!("{idx:04}.csv"))
+    }
+
+    /// Write the time series of row `idx`.
+    fn write_series(&self, idx: usize, out: &RunOutput) -> Result<(), EvalStop> {
+        let dir = self.out_dir.join("runs");
+        std::fs::create_dir_all(&dir)
+            .map_err(|e| EvalStop::Error(format!("{}: {e}", dir.display())))?;
+        let p = self.series_path(idx);
+        crate::io::csv::write(&p, &out.samples)
+            .map_err(|e| EvalStop::Error(format!("{}: {e}", p.display())))
     }
 
     /// Append a new row (its time series to `runs/NNNN.csv`) and rewrite evaluations.csv.
@@ -291,15 +333,11 @@ impl<'a> Evaluator<'a> {
         let idx = self.rows.len();
         if role == "candidate" && row.status != "refused" {
             self.candidates_done += 1;
+            self.ran_session += 1;
             self.counted.insert(idx);
         }
         if let Some(out) = output {
-            let dir = self.out_dir.join("runs");
-            std::fs::create_dir_all(&dir)
-                .map_err(|e| EvalStop::Error(format!("{}: {e}", dir.display())))?;
-            let p = dir.join(format!("{idx:04}.csv"));
-            crate::io::csv::write(&p, &out.samples)
-                .map_err(|e| EvalStop::Error(format!("{}: {e}", p.display())))?;
+            self.write_series(idx, out)?;
         }
         self.rows.push(row);
         self.cache.insert(ckey, idx);
@@ -324,9 +362,10 @@ impl<'a> Evaluator<'a> {
             b.set_position(self.candidates_done as u64);
             b.set_message(msg);
         } else if !self.quiet {
+            // the rate of this session's runs (candidates resumed from a file took no time)
             let el = self.started.elapsed().as_secs_f64();
-            let done = self.candidates_done.max(1) as f64;
-            let eta = el / done * (self.search.budget as f64 - done).max(0.0);
+            let left = self.search.budget.saturating_sub(self.candidates_done) as f64;
+            let eta = el / self.ran_session.max(1) as f64 * left;
             eprintln!(
                 "[{}/{}] {} {} {}: objective {:.4} ({}), {}, ETA {:.0} s",
                 self.candidates_done,

@@ -17,6 +17,21 @@ pub enum Range {
     Span([f64; 2]),
 }
 
+impl std::fmt::Display for Range {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match *self {
+            Range::Fixed(v) => write!(f, "{v}"),
+            Range::Span([a, b]) => write!(f, "[{a}, {b}]"),
+        }
+    }
+}
+
+/// The hole ranges' default when the file leaves them out: no holes (allowed only when
+/// `space.holes` is 0).
+fn no_hole() -> Range {
+    Range::Fixed(0.0)
+}
+
 impl Range {
     pub(super) fn bounds(&self) -> (f64, f64) {
         match *self {
@@ -51,11 +66,14 @@ pub struct Space {
     pub height: Range,
     /// holes per baffle (integer range; 0 allowed)
     pub holes: Range,
-    /// hole length along y (m)
+    /// hole length along y (m); required when `holes` allows holes
+    #[serde(default = "no_hole")]
     pub hole_length: Range,
-    /// hole height along z (m)
+    /// hole height along z (m); required when `holes` allows holes
+    #[serde(default = "no_hole")]
     pub hole_height: Range,
-    /// hole centre height above the floor (m)
+    /// hole centre height above the floor (m); required when `holes` allows holes
+    #[serde(default = "no_hole")]
     pub hole_centre_height: Range,
     /// baffle thickness (m), fixed
     pub thickness: f64,
@@ -223,7 +241,7 @@ impl SearchFile {
             if !(a.is_finite() && b.is_finite()) || a < 0.0 {
                 return Err(err(
                     key,
-                    format!("{r:?} is not allowed: values must be finite and >= 0"),
+                    format!("{r} is not allowed: values must be finite and >= 0"),
                 ));
             }
             if a > b {
@@ -235,7 +253,7 @@ impl SearchFile {
             if a.fract() != 0.0 || b.fract() != 0.0 {
                 return Err(err(
                     key,
-                    format!("{r:?} is not allowed: an integer range is needed"),
+                    format!("{r} is not allowed: an integer range is needed"),
                 ));
             }
         }
@@ -244,10 +262,23 @@ impl SearchFile {
             return Err(err(
                 "space.height",
                 format!(
-                    "{:?} is not allowed: a fraction of the tank height in (0, 1]",
+                    "{} is not allowed: a fraction of the tank height in (0, 1]",
                     sp.height
                 ),
             ));
+        }
+        if sp.holes.bounds().1 > 0.0 {
+            for (key, r) in [
+                ("space.hole_length", sp.hole_length),
+                ("space.hole_height", sp.hole_height),
+            ] {
+                if r.bounds().1 <= 0.0 {
+                    return Err(err(
+                        key,
+                        format!("missing (or 0): space.holes allows up to {} holes per baffle, so give the range (m)", sp.holes.bounds().1),
+                    ));
+                }
+            }
         }
         let (hh_min, _) = sp.hole_height.bounds();
         if sp.holes.bounds().1 > 0.0 && hh_min > hmax * h {
@@ -272,6 +303,22 @@ impl SearchFile {
                 "space.thickness",
                 format!("{} is not allowed: a positive thickness (m)", sp.thickness),
             ));
+        }
+        if sp.count.bounds().1 > 0.0 {
+            for (key, r) in [("screening", self.screening), ("verification", self.verification)] {
+                let layers = (sp.thickness / r.dx + 1e-9).round();
+                if r.dx > 0.0 && layers < 2.0 {
+                    return Err(err(
+                        "space.thickness",
+                        format!(
+                            "{} m snaps to {layers} particle layer(s) at the {key} dx = {} m: at least 2 are needed, so no baffle could be built (use a thickness >= {:.4} m or a smaller {key}.dx)",
+                            sp.thickness,
+                            r.dx,
+                            1.5 * r.dx
+                        ),
+                    ));
+                }
+            }
         }
         if self.budget == 0 {
             return Err(err(
@@ -311,6 +358,14 @@ impl SearchFile {
         ] {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(err(key, format!("{v} is not allowed: a number >= 0")));
+            }
+        }
+        if let Some(c) = o.volume_cap {
+            if !(c.is_finite() && c > 0.0) {
+                return Err(err(
+                    "objective.volume_cap",
+                    format!("{c} is not allowed: a positive volume (m^3), or leave it out for no cap"),
+                ));
             }
         }
         Ok(())

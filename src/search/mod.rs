@@ -56,19 +56,62 @@ pub struct SearchResult {
     pub order_held: Option<bool>,
 }
 
-/// The rows of an earlier run of this search (with `--resume`), or none.
-fn previous_rows(out: &Path, resume: bool) -> Result<Vec<Row>, SearchError> {
-    let csv = out.join("evaluations.csv");
-    if resume && csv.exists() {
-        return read_rows(&csv).map_err(SearchError::Io);
+/// The fingerprint of a search: an FNV-1a hash of everything that changes its results (the
+/// search file as read, the base and comparison designs), written to `search.json` and checked
+/// by `--resume`.
+fn fingerprint(search: &SearchFile, base: &Design, compare: &[Design]) -> String {
+    let text = serde_json::json!({ "search": search, "base": base, "compare": compare }).to_string();
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in text.bytes() {
+        h ^= b as u64;
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
     }
-    if csv.exists() {
+    format!("{h:016x}")
+}
+
+/// The rows of an earlier run of this search (with `--resume`), or none. A folder holding
+/// another search (or one whose fingerprint is missing) is refused before anything is written.
+fn previous_rows(out: &Path, resume: bool, key: &str, quiet: bool) -> Result<Vec<Row>, SearchError> {
+    let csv = out.join("evaluations.csv");
+    if !csv.exists() {
+        return Ok(Vec::new());
+    }
+    if !resume {
         return Err(SearchError::Io(format!(
             "{} already exists: pass --resume to continue that search, or choose another --out",
             csv.display()
         )));
     }
-    Ok(Vec::new())
+    let input = |m: String| SearchError::Input(DesignError::key("--resume", m).in_file(&out.display().to_string()));
+    let sj = out.join("search.json");
+    let recorded = std::fs::read_to_string(&sj).ok().and_then(|t| {
+        serde_json::from_str::<serde_json::Value>(&t)
+            .ok()
+            .and_then(|v| v["fingerprint"].as_str().map(String::from))
+    });
+    match recorded {
+        None => {
+            return Err(input(format!(
+                "{} holds evaluations.csv but no readable search.json: it cannot be shown to be this search; choose another --out (nothing was changed)",
+                out.display()
+            )))
+        }
+        Some(k) if k != key => {
+            return Err(input(format!(
+                "{} holds a different search (fingerprint {k}; this search file and its designs give {key}): choose another --out (nothing was changed)",
+                out.display()
+            )))
+        }
+        Some(_) => {}
+    }
+    let r = read_rows(&csv).map_err(|e| input(e))?;
+    if let (Some(line), false) = (r.dropped_last, quiet) {
+        eprintln!(
+            "warning: {}: line {line} is a torn last row; it is dropped and evaluated again",
+            csv.display()
+        );
+    }
+    Ok(r.rows)
 }
 
 fn stop(e: EvalStop) -> SearchError {
@@ -233,8 +276,13 @@ fn write_best(
 pub fn run_search(path: &Path, opts: &SearchOptions) -> Result<SearchResult, SearchError> {
     let (search, base, compare) = SearchFile::load(path)?;
     let out = &opts.out_dir;
-    let previous = previous_rows(out, opts.resume)?;
+    let key = fingerprint(&search, &base, &compare);
+    let previous = previous_rows(out, opts.resume, &key, opts.quiet)?;
     std::fs::create_dir_all(out).map_err(|e| SearchError::Io(format!("{}: {e}", out.display())))?;
+    let sj = out.join("search.json");
+    let record = serde_json::json!({ "fingerprint": key, "file": path.display().to_string(), "search": &search });
+    write_atomic(&sj, serde_json::to_string_pretty(&record).unwrap_or_default().as_bytes())
+        .map_err(|e| SearchError::Io(format!("{}: {e}", sj.display())))?;
     let mut ev = Evaluator::new(&search, &base, out, previous, opts.quiet);
     let mut nobaffle = base.clone();
     nobaffle.baffles = Default::default();
@@ -247,6 +295,21 @@ pub fn run_search(path: &Path, opts: &SearchOptions) -> Result<SearchResult, Sea
     let mut ev = ev.into_inner();
     if let Some(b) = &ev.bar {
         b.finish_and_clear();
+    }
+    let ran = ev
+        .rows
+        .iter()
+        .filter(|r| r.role == "candidate" && r.status != "refused")
+        .count();
+    if ran == 0 {
+        let refused = ev.rows.iter().filter(|r| r.role == "candidate").count();
+        return Err(SearchError::Input(
+            DesignError::key(
+                "space",
+                format!("no candidate ran: all {refused} proposals were refused by the generator or the volume cap (their reasons are in evaluations.csv): widen the space or refine the screening dx"),
+            )
+            .in_file(&path.display().to_string()),
+        ));
     }
     let mut ranked: Vec<usize> = (0..ev.rows.len())
         .filter(|&i| ev.rows[i].role == "candidate" && ev.rows[i].status == "ok")

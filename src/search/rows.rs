@@ -189,10 +189,68 @@ pub fn write_rows(
     crate::io::csv::write(path, &csv).map_err(|e| format!("{}: {e}", path.display()))
 }
 
-/// Read the rows of an evaluations.csv (for --resume); an error names the file and line.
-pub fn read_rows(path: &Path) -> Result<Vec<Row>, String> {
-    let rows: Vec<CsvRow> = crate::io::csv::read(path)?;
-    Ok(rows.into_iter().map(Row::from_csv).collect())
+/// The roles a row of evaluations.csv can have.
+pub const ROLES: [&str; 3] = ["reference", "candidate", "verification"];
+
+/// What `--resume` found in an evaluations.csv.
+#[derive(Debug, Default)]
+pub struct Resumed {
+    /// the rows, in order
+    pub rows: Vec<Row>,
+    /// the line of a torn last row that was dropped (it is evaluated again)
+    pub dropped_last: Option<u64>,
+}
+
+/// Read the rows of an evaluations.csv (for --resume). A last row that does not parse (a torn
+/// write) is dropped and evaluated again; any other bad row, or an unknown role, is an error
+/// naming the file and the line.
+pub fn read_rows(path: &Path) -> Result<Resumed, String> {
+    let mut r = csv::Reader::from_path(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let headers = r
+        .headers()
+        .map_err(|e| format!("{}: {e}", path.display()))?
+        .clone();
+    let mut records = Vec::new();
+    for rec in r.records() {
+        records.push(rec);
+    }
+    let mut out = Resumed::default();
+    let n = records.len();
+    for (k, rec) in records.into_iter().enumerate() {
+        let parsed = rec
+            .map_err(|e| e.to_string())
+            .and_then(|rec| {
+                let line = rec.position().map_or(0, |p| p.line());
+                rec.deserialize::<CsvRow>(Some(&headers))
+                    .map(|c| (line, c))
+                    .map_err(|e| format!("line {line}: {e}"))
+            });
+        match parsed {
+            Ok((line, c)) => {
+                if !ROLES.contains(&c.role.as_str()) {
+                    return Err(format!(
+                        "{}: line {line}: role '{}' is not one of {}",
+                        path.display(),
+                        c.role,
+                        ROLES.join(", ")
+                    ));
+                }
+                out.rows.push(Row::from_csv(c));
+            }
+            Err(e) if k + 1 == n => {
+                // the last row only: torn by a kill during a write
+                out.dropped_last = Some(k as u64 + 2);
+                let _ = e;
+            }
+            Err(e) => {
+                return Err(format!(
+                    "{}: {e}: not a row of evaluations.csv (delete the file or choose another --out)",
+                    path.display()
+                ))
+            }
+        }
+    }
+    Ok(out)
 }
 
 /// Indices of the non-dominated screening rows (candidates and references, status ok) in

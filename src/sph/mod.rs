@@ -3,6 +3,7 @@
 
 pub mod equations;
 pub mod kernel;
+pub mod limits;
 pub mod neighbours;
 pub mod options;
 pub mod particles;

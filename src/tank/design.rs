@@ -186,7 +186,15 @@ impl Design {
             ));
         }
         let e = &self.excitation;
-        finite_nonneg("excitation.acceleration", e.acceleration.abs())?;
+        if !(e.acceleration.is_finite() && e.acceleration >= 0.0) {
+            return Err(DesignError::key(
+                "excitation.acceleration",
+                format!(
+                    "{} is not allowed: a magnitude >= 0 (m/s^2); the felt acceleration acts along +x (the tank accelerates toward -x), so for the other direction mirror the design",
+                    e.acceleration
+                ),
+            ));
+        }
         finite_nonneg("excitation.duration", e.duration)?;
         finite_nonneg("excitation.ramp", e.ramp)?;
         positive("excitation.end_time", e.end_time)?;
@@ -260,6 +268,24 @@ fn validate_solver(s: &crate::sph::options::SolverOptions) -> Result<(), DesignE
 fn validate_baffles(b: &Baffles, t: &Tank) -> Result<(), DesignError> {
     positive("baffles.height", b.height)?;
     positive("baffles.thickness", b.thickness)?;
+    if b.thickness >= t.length {
+        return Err(DesignError::key(
+            "baffles.thickness",
+            format!(
+                "{} m is not thinner than the tank ({} m long)",
+                b.thickness, t.length
+            ),
+        ));
+    }
+    if b.count as f64 * b.thickness >= t.length {
+        return Err(DesignError::key(
+            "baffles.count",
+            format!(
+                "{} baffles of {} m do not fit in the tank length {} m",
+                b.count, b.thickness, t.length
+            ),
+        ));
+    }
     if b.height > t.height * (1.0 + 1e-9) {
         return Err(DesignError::key(
             "baffles.height",
@@ -288,6 +314,17 @@ fn validate_baffles(b: &Baffles, t: &Tank) -> Result<(), DesignError> {
         }
     }
     if b.holes > 0 {
+        for (key, v) in [
+            ("baffles.hole_length", b.hole_length),
+            ("baffles.hole_height", b.hole_height),
+        ] {
+            if v == 0.0 {
+                return Err(DesignError::key(
+                    key,
+                    format!("missing (or 0): baffles.holes = {} needs the hole size (m)", b.holes),
+                ));
+            }
+        }
         positive("baffles.hole_length", b.hole_length)?;
         positive("baffles.hole_height", b.hole_height)?;
         finite_nonneg("baffles.hole_centre_height", b.hole_centre_height)?;

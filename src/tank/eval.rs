@@ -9,6 +9,7 @@ use crate::io::csv::{fixed, sci};
 use crate::io::input::DesignError;
 use crate::io::vtk::{self, FrameSeries};
 use crate::sph::particles::Kind;
+use crate::sph::limits::Estimate;
 use crate::sph::run::{run, Progress, RunControl, Sampling};
 use crate::sph::solver::{Instability, Simulation};
 use crate::tank::design::Design;
@@ -115,6 +116,8 @@ pub struct RunOptions {
     pub progress: Progress,
     /// keep a VTK snapshot of all particles at the instant of peak H/L
     pub capture_peak: bool,
+    /// refuse runs estimated to need more time steps than this (see `sph::limits`)
+    pub max_steps: f64,
 }
 
 impl Default for RunOptions {
@@ -124,6 +127,7 @@ impl Default for RunOptions {
             frames_dir: None,
             progress: Progress::Quiet,
             capture_peak: false,
+            max_steps: crate::sph::limits::DEFAULT_MAX_STEPS,
         }
     }
 }
@@ -233,6 +237,13 @@ impl Record {
 
 fn run_dim<const D: usize>(design: &Design, opts: &RunOptions) -> Result<RunOutput, EvalError> {
     let setup = generate::<D>(design)?;
+    let end_time = design.excitation.end_time;
+    let est = Estimate::of(setup.particles.len(), &setup.params, end_time);
+    est.check_steps(opts.max_steps, end_time, setup.params.eos.c0)
+        .map_err(|m| DesignError::key("excitation.end_time", m))?;
+    if opts.progress == Progress::Auto {
+        eprintln!("{}: {}", design.name, est.line());
+    }
     let geom = setup.realised.clone();
     let n_fluid = setup.particles.count(Kind::Fluid);
     let counts = (n_fluid, setup.particles.len() - n_fluid);
@@ -395,6 +406,9 @@ pub fn evaluate(
     if opts.vtk_every.is_some() && opts.frames_dir.is_none() {
         opts.frames_dir = Some(out_dir.join("frames"));
     }
+    // frames of an earlier run into this folder would be mixed with (or outlive) this run's
+    let frames = out_dir.join("frames");
+    vtk::clear_frames(&frames).map_err(|e| io_err(&frames, e))?;
     // run_design refuses an invalid design before any frame is written
     let out = run_design(design, &opts)?;
     std::fs::create_dir_all(out_dir).map_err(|e| io_err(out_dir, e))?;

@@ -163,6 +163,15 @@ impl Lattice {
         }
         let support = s.kernel.support_factor() * s.h_ratio * dx;
         let layers = (support / dx - 1e-9).ceil().max(1.0) as i64;
+        // refuse before any particle is allocated: the whole lattice with its wall layers
+        let side = |n: i64| n as f64 + 2.0 * layers as f64;
+        let count = side(nx) * side(nz) * if three { side(ny) } else { 1.0 };
+        crate::sph::limits::check_particles(count).map_err(|m| {
+            refuse(
+                "resolution.dx",
+                format!("{dx} m gives a lattice of {m}"),
+            )
+        })?;
         Ok(Lattice {
             dx,
             three,
@@ -230,6 +239,12 @@ impl BaffleLayout {
                 format!("{} m is below one particle row at dx = {dx} m", b.height),
             ));
         }
+        // equally spaced baffles are placed by their count and thickness; given ones by position
+        let where_key = if b.positions.is_empty() {
+            "baffles.count"
+        } else {
+            "baffles.positions"
+        };
         for k in 0..b.count {
             let xc = if b.positions.is_empty() {
                 (k + 1) as f64 * nx as f64 * dx / (b.count + 1) as f64
@@ -239,14 +254,14 @@ impl BaffleLayout {
             let (c0, c1) = centred_range(xc, thick, dx);
             if c0 < 1 || c1 > nx - 1 {
                 return Err(refuse(
-                    "baffles.positions",
+                    where_key,
                     format!("baffle {k} at x = {xc:.4} m touches a tank wall: leave at least one particle column of liquid"),
                 ));
             }
             if let Some(&(_, prev_end)) = self.columns.last() {
                 if c0 <= prev_end {
                     return Err(refuse(
-                        "baffles.count",
+                        where_key,
                         format!("baffle {k} at x = {xc:.4} m overlaps or touches baffle {} at dx = {dx} m", k - 1),
                     ));
                 }

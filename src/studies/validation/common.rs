@@ -136,7 +136,13 @@ pub fn run_scene_variant(
         scene.dx = dx;
     }
     let dir = scene_path.parent().unwrap_or(Path::new("."));
-    let summary = run_loaded(&scene, &scene_path.display().to_string(), dir, work, true)
+    let summary = run_loaded(
+        &scene,
+        &scene_path.display().to_string(),
+        dir,
+        work,
+        crate::scene::SceneRun::quiet(),
+    )
         .map_err(|e| e.to_string())?;
     let p = work.join("probes.csv");
     let t = Table::read(&p)?;
