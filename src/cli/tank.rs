@@ -153,6 +153,12 @@ pub(super) fn export_cmd(args: &ExportArgs) -> i32 {
                 );
                 return EXIT_UNSTABLE;
             };
+            if let Some(dir) = args.out.parent().filter(|d| !d.as_os_str().is_empty()) {
+                if let Err(e) = std::fs::create_dir_all(dir) {
+                    eprintln!("error: {}: {e}", dir.display());
+                    return EXIT_IO;
+                }
+            }
             if let Err(e) = crate::io::vtk::write_legacy(vtk, &args.out, args.ascii) {
                 eprintln!("error: {}: {e}", args.out.display());
                 return EXIT_IO;

@@ -34,16 +34,31 @@ pub fn write_atomic_with(
     Ok(())
 }
 
-/// Create `dir` and check that a file can be written in it, before a long run produces
-/// anything to write.
+/// Check, before a long run produces anything to write, that `dir` could be created and
+/// written: its nearest existing ancestor is a folder that takes a file. Nothing is created, so
+/// a run refused later leaves no empty folder.
 pub fn check_writable_dir(dir: &Path) -> std::io::Result<()> {
-    std::fs::create_dir_all(dir)?;
-    tempfile::tempfile_in(dir)?;
-    Ok(())
+    let mut p = dir;
+    loop {
+        if p.exists() {
+            if !p.is_dir() {
+                return Err(std::io::Error::other(format!(
+                    "{} is not a folder",
+                    p.display()
+                )));
+            }
+            tempfile::tempfile_in(p)?;
+            return Ok(());
+        }
+        match p.parent() {
+            Some(q) if !q.as_os_str().is_empty() => p = q,
+            _ => p = Path::new("."),
+        }
+    }
 }
 
 /// Why `path` cannot be written as a file: it is a folder (bad input), or its folder cannot be
-/// created or written (an I/O error). The folder is created.
+/// created or written (an I/O error).
 pub enum Unwritable {
     /// the path names an existing folder
     IsDir,
@@ -52,7 +67,7 @@ pub enum Unwritable {
 }
 
 /// Check that `path` can be written as a file before a long run: not a folder, and its folder
-/// (created here) takes a file.
+/// could be created and written (nothing is created here).
 pub fn check_writable_file(path: &Path) -> Result<(), Unwritable> {
     if path.is_dir() {
         return Err(Unwritable::IsDir);

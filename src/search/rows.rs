@@ -112,6 +112,31 @@ struct CsvRow {
     geometry: String,
 }
 
+impl CsvRow {
+    /// What a whole row has: a known status, a geometry that reads back (or none), finite
+    /// figures where the run was ok.
+    fn check(&self) -> Result<(), String> {
+        if !["ok", "refused", "failed"].contains(&self.status.as_str()) {
+            return Err(format!("status '{}' is not ok, refused or failed", self.status));
+        }
+        if !self.geometry.is_empty()
+            && serde_json::from_str::<Realised>(&self.geometry).is_err()
+        {
+            return Err("the geometry column does not read back (a torn row?)".into());
+        }
+        let figures = [
+            self.peak_h_over_l,
+            self.rest_h_over_l,
+            self.integrated_sloshing,
+            self.objective,
+        ];
+        if self.status == "ok" && figures.iter().any(|v| !v.is_finite()) {
+            return Err("an ok row with a missing figure".into());
+        }
+        Ok(())
+    }
+}
+
 impl Row {
     fn to_csv(&self, index: usize) -> CsvRow {
         let g = self.geometry.as_ref();
@@ -218,12 +243,17 @@ pub fn read_rows(path: &Path) -> Result<Resumed, String> {
     let n = records.len();
     for (k, rec) in records.into_iter().enumerate() {
         let parsed = rec
-            .map_err(|e| e.to_string())
+            .map_err(|e| {
+                let line = e.position().map_or(0, |p| p.line());
+                format!("line {line}: {e}")
+            })
             .and_then(|rec| {
                 let line = rec.position().map_or(0, |p| p.line());
-                rec.deserialize::<CsvRow>(Some(&headers))
-                    .map(|c| (line, c))
-                    .map_err(|e| format!("line {line}: {e}"))
+                let c = rec
+                    .deserialize::<CsvRow>(Some(&headers))
+                    .map_err(|e| format!("line {line}: {e}"))?;
+                c.check().map_err(|e| format!("line {line}: {e}"))?;
+                Ok((line, c))
             });
         match parsed {
             Ok((line, c)) => {

@@ -167,9 +167,13 @@ impl Lattice {
         let side = |n: i64| n as f64 + 2.0 * layers as f64;
         let count = side(nx) * side(nz) * if three { side(ny) } else { 1.0 };
         crate::sph::limits::check_particles(count).map_err(|m| {
+            let w = if three { format!(" x {}", t.width) } else { String::new() };
             refuse(
                 "resolution.dx",
-                format!("{dx} m gives a lattice of {m}"),
+                format!(
+                    "{dx} m on the tank {} x {}{w} m gives a lattice of {m}",
+                    t.length, t.height
+                ),
             )
         })?;
         Ok(Lattice {
@@ -624,7 +628,8 @@ dim = 3
     fn impossible_geometry_is_refused_with_the_dimension() {
         let thin = design("[baffles]\ncount = 1\nheight = 0.05\nthickness = 0.004");
         assert_eq!(generate::<2>(&thin).err().unwrap().key, "baffles.thickness");
-        let crowded = design("[baffles]\ncount = 40\nheight = 0.05\nthickness = 0.01");
+        // 30 baffles of 1 cm fit in 0.37 m, but not with a column of liquid between them
+        let crowded = design("[baffles]\ncount = 30\nheight = 0.05\nthickness = 0.01");
         assert_eq!(generate::<2>(&crowded).err().unwrap().key, "baffles.count");
         let tiny_hole = design(
             "[baffles]\ncount = 1\nheight = 0.05\nthickness = 0.01\nholes = 1\nhole_length = 0.002\nhole_height = 0.01\nhole_centre_height = 0.02",
