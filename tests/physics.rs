@@ -236,6 +236,43 @@ damping_until = 4.0
         100.0 * err
     );
 
+    // the force on the tank: while the tilt holds, the liquid is a rigid load, M a, with no
+    // sloshing part (M from the realised tank: rho0 L h0 W)
+    let geo = &m.geometry;
+    let ma = 1000.0 * geo.length * geo.fill_height * geo.width * a;
+    let held: Vec<&sloshing_opt::tank::eval::Sample> = out
+        .samples
+        .iter()
+        .filter(|s| s.t >= 4.0 && s.t <= 6.0)
+        .collect();
+    let mean_f = held.iter().map(|s| s.tank_force).sum::<f64>() / held.len() as f64;
+    let mean_s = held.iter().map(|s| s.sloshing_force.abs()).sum::<f64>() / held.len() as f64;
+    println!(
+        "steady tilt: tank force {mean_f:.4} N against M a = {ma:.4} N ({:+.2} %), mean |sloshing force| {mean_s:.2e} N",
+        100.0 * (mean_f / ma - 1.0)
+    );
+    // measured: +0.14 % and 3.1e-3 N (0.08 % of M a); the limits are a few times that
+    assert!(
+        (mean_f / ma - 1.0).abs() < 0.005,
+        "tank force {mean_f} N against M a = {ma} N"
+    );
+    assert!(
+        mean_s < 0.005 * ma,
+        "sloshing force {mean_s} N at rest in the tank frame"
+    );
+    // the phases: held (0..6 s) and free (6..9 s), where the released liquid loads the walls
+    assert_eq!(m.phases.len(), 2);
+    assert_eq!(
+        (m.phases[0].phase.as_str(), m.phases[1].phase.as_str()),
+        ("acceleration", "free")
+    );
+    assert!(
+        m.phases[1].peak_sloshing_force > 0.05 * ma,
+        "{:?}",
+        m.phases[1]
+    );
+    assert!(m.peak_surface_over_l >= m.peak_h_over_l);
+
     // free oscillation after release
     let sig: Vec<(f64, f64)> = out
         .samples

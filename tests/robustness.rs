@@ -94,7 +94,7 @@ dim = 2
     )
 }
 
-/// 1. `--resume` into the folder of a different search: exit 2, the folder untouched.
+/// Item 1: `--resume` into the folder of a different search: exit 2, the folder untouched.
 #[test]
 fn resume_of_a_different_search_is_refused() {
     let dir = tempfile::tempdir().unwrap();
@@ -105,15 +105,29 @@ fn resume_of_a_different_search_is_refused() {
     let o = run(&["search", "a.toml", "--quiet", "--out", "out"], d);
     assert!(o.status.success(), "{}", stderr(&o));
     let before = snapshot(&d.join("out"));
-    let o = run(&["search", "b.toml", "--quiet", "--resume", "--out", "out"], d);
+    // the same folder without --resume: refused, nothing changed
+    let o = run(&["search", "a.toml", "--quiet", "--out", "out"], d);
+    expect(&o, 2, &["already exists", "--resume"]);
+    assert_eq!(snapshot(&d.join("out")), before);
+    let o = run(
+        &["search", "b.toml", "--quiet", "--resume", "--out", "out"],
+        d,
+    );
     expect(&o, 2, &["different search", "--resume"]);
-    assert_eq!(snapshot(&d.join("out")), before, "the folder must be unchanged");
+    assert_eq!(
+        snapshot(&d.join("out")),
+        before,
+        "the folder must be unchanged"
+    );
     // the same search resumes
-    let o = run(&["search", "a.toml", "--quiet", "--resume", "--out", "out"], d);
+    let o = run(
+        &["search", "a.toml", "--quiet", "--resume", "--out", "out"],
+        d,
+    );
     assert!(o.status.success(), "{}", stderr(&o));
 }
 
-/// 2. Size and time guards: refused before any particle is allocated or step taken, naming
+/// Item 2: Size and time guards: refused before any particle is allocated or step taken, naming
 /// the figure and the limit; a flag raises the ceiling of steps.
 #[test]
 fn oversized_runs_are_refused_before_they_start() {
@@ -125,19 +139,45 @@ fn oversized_runs_are_refused_before_they_start() {
     expect(&o, 2, &["resolution.dx", "particles", "5e7"]);
     let long = TANK.replace("length = 0.37", "length = 1e9");
     let pl = write(d, "long.toml", &long).display().to_string();
-    expect(&run(&["eval", &pl, "--out", "o2"], d), 2, &["resolution.dx", "tank 1000000000 x"]);
+    expect(
+        &run(&["eval", &pl, "--out", "o2"], d),
+        2,
+        &["resolution.dx", "tank 1000000000 x"],
+    );
     let o = run(&["eval", &p, "--end-time", "1e12", "--out", "o3"], d);
-    expect(&o, 2, &["excitation.end_time", "time steps", "1e7", "--max-steps"]);
+    expect(
+        &o,
+        2,
+        &["excitation.end_time", "time steps", "1e7", "--max-steps"],
+    );
     let hard = TANK.replace("acceleration = 1.6", "acceleration = 1e9");
     let ph = write(d, "hard.toml", &hard).display().to_string();
-    expect(&run(&["eval", &ph, "--out", "o4"], d), 2, &["time steps", "c0"]);
+    expect(
+        &run(&["eval", &ph, "--out", "o4"], d),
+        2,
+        &["time steps", "c0"],
+    );
     assert!(t0.elapsed().as_secs() < 30, "the guards must act at once");
     for o in ["o1", "o2", "o3", "o4"] {
-        assert!(!d.join(o).exists(), "{o}: nothing is written, not even the folder");
+        assert!(
+            !d.join(o).exists(),
+            "{o}: nothing is written, not even the folder"
+        );
     }
     // the ceiling is a flag: a low one refuses the small tank, the default runs it
-    expect(&run(&["eval", &p, "--max-steps", "10", "--quiet", "--out", "o5"], d), 2, &["1e1 steps"]);
-    expect(&run(&["eval", &p, "--max-steps=-1", "--out", "o5"], d), 2, &["--max-steps"]);
+    expect(
+        &run(
+            &["eval", &p, "--max-steps", "10", "--quiet", "--out", "o5"],
+            d,
+        ),
+        2,
+        &["1e1 steps"],
+    );
+    expect(
+        &run(&["eval", &p, "--max-steps=-1", "--out", "o5"], d),
+        2,
+        &["--max-steps"],
+    );
     // the size line is printed before the run
     let o = run(&["eval", &p, "--out", "o6"], d);
     assert!(o.status.success(), "{}", stderr(&o));
@@ -153,7 +193,11 @@ min = [0.0, 0.0]
 max = [0.1, 0.1]
 "#;
     let ps = write(d, "s.toml", scene).display().to_string();
-    expect(&run(&["run", &ps, "--out", "s1"], d), 2, &["end_time", "time steps"]);
+    expect(
+        &run(&["run", &ps, "--out", "s1"], d),
+        2,
+        &["end_time", "time steps"],
+    );
 }
 
 const SCENE: &str = r#"
@@ -166,7 +210,7 @@ min = [0.0, 0.0]
 max = [0.1, 0.1]
 "#;
 
-/// 3. Liquid behind a reflective wall, outside the domain, a reversed domain, a node at 1e300:
+/// Item 3: Liquid behind a reflective wall, outside the domain, a reversed domain, a node at 1e300:
 /// bad input (exit 2) naming the box / wall / domain / file and node, not "unstable at t=0".
 #[test]
 fn liquid_outside_its_walls_is_bad_input() {
@@ -174,24 +218,39 @@ fn liquid_outside_its_walls_is_bad_input() {
     let d = dir.path();
     let wall = format!("{SCENE}[[wall]]\npoint = [0.05, 0.0]\nnormal = [1.0, 0.0]\n");
     let p = write(d, "w.toml", &wall).display().to_string();
-    expect(&run(&["run", &p, "--out", "w"], d), 2, &["box[0]", "wall[0]", "behind"]);
+    expect(
+        &run(&["run", &p, "--out", "w"], d),
+        2,
+        &["box[0]", "wall[0]", "behind"],
+    );
     let dom = format!("{SCENE}[domain]\nmin = [0.0, 0.0]\nmax = [0.05, 1.0]\n");
     let p = write(d, "d.toml", &dom).display().to_string();
-    expect(&run(&["run", &p, "--out", "d"], d), 2, &["box[0]", "outside the domain"]);
+    expect(
+        &run(&["run", &p, "--out", "d"], d),
+        2,
+        &["box[0]", "outside the domain"],
+    );
     let rev = format!("{SCENE}[domain]\nmin = [1.0, 0.0]\nmax = [0.0, 1.0]\n");
     let p = write(d, "r.toml", &rev).display().to_string();
-    expect(&run(&["run", &p, "--out", "r"], d), 2, &["domain", "min < max"]);
+    expect(
+        &run(&["run", &p, "--out", "r"], d),
+        2,
+        &["domain", "min < max"],
+    );
     let node = format!("{:>8}{:>16}{:>16}{:>16}", 1, "1e300", "0.0", "0.0");
     let k = format!("*KEYWORD\n*NODE\n{node}\n*ELEMENT_SPH\n       1       1     1e-3\n*END\n");
     write(d, "far.k", &k);
     let o = run(&["kfile", "far.k"], d);
     expect(&o, 2, &["far.k", "node 1", "1e9"]);
     for f in ["w", "d", "r"] {
-        assert!(!d.join(f).join("summary.json").exists(), "{f}: nothing written");
+        assert!(
+            !d.join(f).join("summary.json").exists(),
+            "{f}: nothing written"
+        );
     }
 }
 
-/// 4. A search in which no candidate ran exits non-zero; a volume cap <= 0 and a thickness no
+/// Item 4: A search in which no candidate ran exits non-zero; a volume cap <= 0 and a thickness no
 /// screening dx resolves are refused before the search.
 #[test]
 fn searches_that_cannot_run_exit_non_zero() {
@@ -205,39 +264,57 @@ fn searches_that_cannot_run_exit_non_zero() {
     expect(&o, 2, &["no candidate ran"]);
     let zero = format!("{}\n[objective]\nvolume_cap = 0.0\n", search_text(1, 2));
     write(d, "zero.toml", &zero);
-    expect(&run(&["search", "zero.toml", "--quiet", "--out", "z"], d), 2, &["objective.volume_cap"]);
+    expect(
+        &run(&["search", "zero.toml", "--quiet", "--out", "z"], d),
+        2,
+        &["objective.volume_cap"],
+    );
     let thin = search_text(1, 2).replace("thickness = 0.02", "thickness = 0.004");
     write(d, "thin.toml", &thin);
     let o = run(&["search", "thin.toml", "--quiet", "--out", "t"], d);
     expect(&o, 2, &["space.thickness", "screening dx"]);
-    assert!(!d.join("z").exists() && !d.join("t").exists(), "refused before any file");
+    assert!(
+        !d.join("z").exists() && !d.join("t").exists(),
+        "refused before any file"
+    );
 }
 
-/// 5. `--threads 0` is refused; more threads than cores are capped with a warning.
+/// Item 5: `--threads 0` is refused; more threads than cores are capped with a warning.
 #[test]
 fn thread_counts_are_checked() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let p = write(d, "t.toml", TANK).display().to_string();
-    expect(&run(&["eval", &p, "--threads", "0", "--out", "o"], d), 2, &["--threads 0"]);
+    expect(
+        &run(&["eval", &p, "--threads", "0", "--out", "o"], d),
+        2,
+        &["--threads 0"],
+    );
     let t0 = std::time::Instant::now();
-    let o = run(&["eval", &p, "--threads", "1000", "--quiet", "--out", "o"], d);
+    let o = run(
+        &["eval", &p, "--threads", "1000", "--quiet", "--out", "o"],
+        d,
+    );
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(stderr(&o).contains("--threads 1000") && stderr(&o).contains("using"));
     assert!(t0.elapsed().as_secs() < 20, "capped: no 1000-thread pool");
 }
 
-/// 6. A negative acceleration is refused, with what the sign means.
+/// Item 6: A negative acceleration is refused, with what the sign means.
 #[test]
 fn negative_acceleration_is_refused() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let neg = TANK.replace("acceleration = 1.6", "acceleration = -1.6");
     let p = write(d, "n.toml", &neg).display().to_string();
-    expect(&run(&["eval", &p, "--out", "o"], d), 2, &["excitation.acceleration", "+x"]);
+    expect(
+        &run(&["eval", &p, "--out", "o"], d),
+        2,
+        &["excitation.acceleration", "+x"],
+    );
 }
 
-/// 7. An unwritable `--out` is found before the run; `export` creates parent folders and
+/// Item 7: An unwritable `--out` is found before the run; `export` creates parent folders and
 /// refuses an existing folder without leaving a temporary file.
 #[test]
 fn output_paths_are_checked_before_the_run() {
@@ -263,7 +340,7 @@ fn output_paths_are_checked_before_the_run() {
     assert!(left.is_empty(), "temporary files left: {left:?}");
 }
 
-/// 8. A corrupt evaluations.csv is bad input naming the file and line; a torn last row is
+/// Item 8: A corrupt evaluations.csv is bad input naming the file and line; a torn last row is
 /// dropped and run again; an unknown role is refused; a deleted runs/NNNN.csv is run again.
 #[test]
 fn damaged_evaluations_are_handled_on_resume() {
@@ -276,7 +353,12 @@ fn damaged_evaluations_are_handled_on_resume() {
     let csv = d.join("out/evaluations.csv");
     let good = std::fs::read_to_string(&csv).unwrap();
     let lines: Vec<&str> = good.lines().collect();
-    let resume = || run(&["search", "a.toml", "--quiet", "--resume", "--out", "out"], d);
+    let resume = || {
+        run(
+            &["search", "a.toml", "--quiet", "--resume", "--out", "out"],
+            d,
+        )
+    };
     // garbage in the middle
     let mut bad = lines.clone();
     bad[2] = "this is not a row";
@@ -288,7 +370,11 @@ fn damaged_evaluations_are_handled_on_resume() {
     expect(&resume(), 2, &["evaluations.csv", "referee"]);
     // a torn last row: dropped and evaluated again, the file ends as the uninterrupted one
     let last = lines.last().unwrap();
-    let torn = format!("{}\n{}\n", lines[..lines.len() - 1].join("\n"), &last[..last.len() / 2]);
+    let torn = format!(
+        "{}\n{}\n",
+        lines[..lines.len() - 1].join("\n"),
+        &last[..last.len() / 2]
+    );
     std::fs::write(&csv, torn).unwrap();
     let o = resume();
     assert!(o.status.success(), "{}", stderr(&o));
@@ -317,10 +403,14 @@ fn damaged_evaluations_are_handled_on_resume() {
     std::fs::remove_file(&series).unwrap();
     let o = resume();
     assert!(o.status.success(), "{}", stderr(&o));
-    assert_eq!(std::fs::read(&series).unwrap(), before, "runs/0001.csv restored");
+    assert_eq!(
+        std::fs::read(&series).unwrap(),
+        before,
+        "runs/0001.csv restored"
+    );
 }
 
-/// 9. UTF-16 and binary keyword files are refused; a duplicate *ELEMENT_SPH node is an error.
+/// Item 9: UTF-16 and binary keyword files are refused; a duplicate *ELEMENT_SPH node is an error.
 #[test]
 fn keyword_files_that_are_not_text_or_repeat_a_particle_are_refused() {
     let dir = tempfile::tempdir().unwrap();
@@ -340,7 +430,7 @@ fn keyword_files_that_are_not_text_or_repeat_a_particle_are_refused() {
     expect(&run(&["kfile", "dup.k"], d), 2, &["dup.k", "NID 1"]);
 }
 
-/// 10. Messages name the right key; ranges print as written; an include cycle names its line;
+/// Item 10: Messages name the right key; ranges print as written; an include cycle names its line;
 /// hole ranges are not needed without holes.
 #[test]
 fn messages_name_the_right_key() {
@@ -348,12 +438,23 @@ fn messages_name_the_right_key() {
     let d = dir.path();
     let baffles = |b: &str| TANK.to_string() + "[baffles]\n" + b;
     let cases = [
-        ("count = 1\nheight = 0.05\nthickness = 0.5\n", "baffles.thickness"),
-        ("count = 1000\nheight = 0.05\nthickness = 0.01\n", "baffles.count"),
-        ("count = 2\nheight = 0.05\nthickness = 0.01\nholes = 2\nhole_height = 0.01\n", "baffles.hole_length: missing"),
+        (
+            "count = 1\nheight = 0.05\nthickness = 0.5\n",
+            "baffles.thickness",
+        ),
+        (
+            "count = 1000\nheight = 0.05\nthickness = 0.01\n",
+            "baffles.count",
+        ),
+        (
+            "count = 2\nheight = 0.05\nthickness = 0.01\nholes = 2\nhole_height = 0.01\n",
+            "baffles.hole_length: missing",
+        ),
     ];
     for (k, (b, key)) in cases.iter().enumerate() {
-        let p = write(d, &format!("b{k}.toml"), &baffles(b)).display().to_string();
+        let p = write(d, &format!("b{k}.toml"), &baffles(b))
+            .display()
+            .to_string();
         expect(&run(&["eval", &p, "--out", "o"], d), 2, &[key]);
     }
     write(d, "base.toml", TANK);
@@ -365,7 +466,11 @@ fn messages_name_the_right_key() {
     // no hole ranges with holes = 0: accepted (search_text has none); with holes, required
     let holes = search_text(1, 2).replace("holes = 0", "holes = [0, 2]");
     write(d, "h.toml", &holes);
-    expect(&run(&["search", "h.toml", "--quiet", "--out", "h"], d), 2, &["space.hole_length: missing"]);
+    expect(
+        &run(&["search", "h.toml", "--quiet", "--out", "h"], d),
+        2,
+        &["space.hole_length: missing"],
+    );
     // an include cycle: a.k includes b.k, b.k includes a.k on its line 2
     write(d, "a.k", "*KEYWORD\n*INCLUDE\nb.k\n*END\n");
     write(d, "b.k", "*INCLUDE\na.k\n*END\n");
@@ -373,7 +478,7 @@ fn messages_name_the_right_key() {
     expect(&o, 2, &["b.k:2", "include cycle"]);
 }
 
-/// 11. No stale output: a second eval into the same folder leaves only its own frames;
+/// Item 11: No stale output: a second eval into the same folder leaves only its own frames;
 /// `--vtk-every 0` is refused; a probe outside the particles is warned about; duplicate probe
 /// names are refused.
 #[test]
@@ -390,26 +495,49 @@ fn reruns_leave_no_stale_output() {
         v.sort();
         v
     };
-    let o = run(&["eval", &p, "--vtk-every", "2", "--quiet", "--out", "o"], d);
+    let o = run(
+        &["eval", &p, "--vtk-every", "2", "--quiet", "--out", "o"],
+        d,
+    );
     assert!(o.status.success(), "{}", stderr(&o));
     let many = frames(".vtp").len();
-    let o = run(&["eval", &p, "--vtk-every", "20", "--quiet", "--out", "o"], d);
+    let o = run(
+        &["eval", &p, "--vtk-every", "20", "--quiet", "--out", "o"],
+        d,
+    );
     assert!(o.status.success(), "{}", stderr(&o));
     let few = frames(".vtp");
     assert!(few.len() < many, "{} frames left of {many}", few.len());
     let pvd = std::fs::read_to_string(d.join("o/frames/small.pvd")).unwrap();
-    assert_eq!(pvd.matches("<DataSet").count(), few.len(), "the .pvd lists every frame");
-    expect(&run(&["eval", &p, "--vtk-every", "0", "--out", "o"], d), 2, &["--vtk-every 0"]);
+    assert_eq!(
+        pvd.matches("<DataSet").count(),
+        few.len(),
+        "the .pvd lists every frame"
+    );
+    expect(
+        &run(&["eval", &p, "--vtk-every", "0", "--out", "o"], d),
+        2,
+        &["--vtk-every 0"],
+    );
     let probe = |x: f64, name2: &str| {
         format!("{SCENE}[[probe]]\nkind = \"wall-height\"\nname = \"h\"\nx = {x}\ntop = 0.2\n[[probe]]\nkind = \"surge-front\"\nname = \"{name2}\"\n")
     };
-    let ps = write(d, "p.toml", &probe(5.0, "front")).display().to_string();
+    let ps = write(d, "p.toml", &probe(5.0, "front"))
+        .display()
+        .to_string();
     let o = run(&["run", &ps, "--quiet", "--out", "p"], d);
     assert!(o.status.success(), "{}", stderr(&o));
     let s = std::fs::read_to_string(d.join("p/summary.json")).unwrap();
-    assert!(s.contains("probe[0]") && s.contains("outside every particle"), "{s}");
+    assert!(
+        s.contains("probe[0]") && s.contains("outside every particle"),
+        "{s}"
+    );
     let pd = write(d, "pd.toml", &probe(0.05, "h")).display().to_string();
-    expect(&run(&["run", &pd, "--out", "pd"], d), 2, &["probe[1].name", "probe[0]"]);
+    expect(
+        &run(&["run", &pd, "--out", "pd"], d),
+        2,
+        &["probe[1].name", "probe[0]"],
+    );
 }
 
 /// The resumed search's progress lines give a finite ETA from this session's rate.
@@ -434,7 +562,10 @@ fn resumed_progress_has_a_finite_eta() {
         .filter_map(|t| t.trim_end_matches(" s").parse().ok())
         .collect();
     assert!(!etas.is_empty(), "progress lines with ETA: {}", stderr(&o));
-    assert!(etas.iter().all(|e: &f64| e.is_finite() && *e >= 0.0), "{etas:?}");
+    assert!(
+        etas.iter().all(|e: &f64| e.is_finite() && *e >= 0.0),
+        "{etas:?}"
+    );
 }
 
 /// Every shipped scene prepares (none starts liquid behind its own walls or planes).

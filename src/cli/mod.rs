@@ -348,7 +348,9 @@ fn with_threads(threads: Option<usize>, f: impl FnOnce() -> i32 + Send) -> i32 {
     match threads {
         None => f(),
         Some(0) => {
-            eprintln!("error: --threads 0 is not allowed: give at least 1 (default: all {cores} cores)");
+            eprintln!(
+                "error: --threads 0 is not allowed: give at least 1 (default: all {cores} cores)"
+            );
             EXIT_INPUT
         }
         Some(n) => {

@@ -23,7 +23,10 @@ pub(super) fn eval_cmd(args: &EvalArgs) -> i32 {
     }
     // a folder that cannot be written is found before the run, not after it
     if let Err(e) = crate::io::atomic::check_writable_dir(&out_dir) {
-        eprintln!("error: --out {}: cannot write there: {e}", out_dir.display());
+        eprintln!(
+            "error: --out {}: cannot write there: {e}",
+            out_dir.display()
+        );
         return EXIT_IO;
     }
     let opts = RunOptions {
@@ -135,7 +138,10 @@ pub(super) fn export_cmd(args: &ExportArgs) -> i32 {
             return EXIT_INPUT;
         }
         Err(Unwritable::Io(e)) => {
-            eprintln!("error: --out {}: cannot write there: {e}", args.out.display());
+            eprintln!(
+                "error: --out {}: cannot write there: {e}",
+                args.out.display()
+            );
             return EXIT_IO;
         }
     }

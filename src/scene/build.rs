@@ -118,7 +118,10 @@ impl<const D: usize> Builder<D> {
         let fluid: Vec<usize> = (0..p.len()).filter(|&i| p.kind[i] == Kind::Fluid).collect();
         for (name, pl) in planes {
             if let Some(&i) = fluid.iter().find(|&&i| pl.distance(&p.pos[i]) < 0.0) {
-                let n = fluid.iter().filter(|&&i| pl.distance(&p.pos[i]) < 0.0).count();
+                let n = fluid
+                    .iter()
+                    .filter(|&&i| pl.distance(&p.pos[i]) < 0.0)
+                    .count();
                 return Err(key_err(
                     self.source_of(i),
                     format!(

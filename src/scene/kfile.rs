@@ -173,7 +173,8 @@ impl Reader {
         let text = String::from_utf8_lossy(&bytes).into_owned();
         let fid = self.files.len();
         self.files.push(path.to_path_buf());
-        self.stack.push(std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf()));
+        self.stack
+            .push(std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf()));
         let mut deck_format = inherited;
         let raw: Vec<&str> = text.lines().collect();
         let mut k = 0;
@@ -312,7 +313,10 @@ impl Reader {
             return Err(self.err(
                 fid,
                 name_line,
-                format!("*INCLUDE {fname}: an include cycle ({})", chain.join(" -> ")),
+                format!(
+                    "*INCLUDE {fname}: an include cycle ({})",
+                    chain.join(" -> ")
+                ),
             ));
         }
         if self.depth >= 20 {

@@ -202,7 +202,8 @@ impl<'a> Evaluator<'a> {
             let ok = self.rows[i].status == "ok";
             // a deleted runs/NNNN.csv is run again (the run is deterministic)
             let series_lost = ok && !self.series_path(i).exists();
-            if !(capture && ok) && !series_lost {
+            let recapture = capture && ok;
+            if !recapture && !series_lost {
                 return Ok((i, None));
             }
         }

@@ -227,6 +227,12 @@ impl SearchFile {
 
     /// Check the ranges before any evaluation.
     pub fn validate(&self, base: &Design) -> Result<(), DesignError> {
+        self.validate_space(base)?;
+        self.validate_settings()
+    }
+
+    /// The design space: ranges, integers, holes that fit, a thickness the resolutions resolve.
+    fn validate_space(&self, base: &Design) -> Result<(), DesignError> {
         let sp = &self.space;
         let h = base.tank.height;
         for (key, r) in [
@@ -305,7 +311,10 @@ impl SearchFile {
             ));
         }
         if sp.count.bounds().1 > 0.0 {
-            for (key, r) in [("screening", self.screening), ("verification", self.verification)] {
+            for (key, r) in [
+                ("screening", self.screening),
+                ("verification", self.verification),
+            ] {
                 let layers = (sp.thickness / r.dx + 1e-9).round();
                 if r.dx > 0.0 && layers < 2.0 {
                     return Err(err(
@@ -320,6 +329,11 @@ impl SearchFile {
                 }
             }
         }
+        Ok(())
+    }
+
+    /// Budget, resolutions, swarm and objective.
+    fn validate_settings(&self) -> Result<(), DesignError> {
         if self.budget == 0 {
             return Err(err(
                 "budget",
@@ -364,7 +378,9 @@ impl SearchFile {
             if !(c.is_finite() && c > 0.0) {
                 return Err(err(
                     "objective.volume_cap",
-                    format!("{c} is not allowed: a positive volume (m^3), or leave it out for no cap"),
+                    format!(
+                        "{c} is not allowed: a positive volume (m^3), or leave it out for no cap"
+                    ),
                 ));
             }
         }

@@ -60,7 +60,8 @@ pub struct SearchResult {
 /// search file as read, the base and comparison designs), written to `search.json` and checked
 /// by `--resume`.
 fn fingerprint(search: &SearchFile, base: &Design, compare: &[Design]) -> String {
-    let text = serde_json::json!({ "search": search, "base": base, "compare": compare }).to_string();
+    let text =
+        serde_json::json!({ "search": search, "base": base, "compare": compare }).to_string();
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
     for b in text.bytes() {
         h ^= b as u64;
@@ -71,18 +72,25 @@ fn fingerprint(search: &SearchFile, base: &Design, compare: &[Design]) -> String
 
 /// The rows of an earlier run of this search (with `--resume`), or none. A folder holding
 /// another search (or one whose fingerprint is missing) is refused before anything is written.
-fn previous_rows(out: &Path, resume: bool, key: &str, quiet: bool) -> Result<Vec<Row>, SearchError> {
+fn previous_rows(
+    out: &Path,
+    resume: bool,
+    key: &str,
+    quiet: bool,
+) -> Result<Vec<Row>, SearchError> {
     let csv = out.join("evaluations.csv");
     if !csv.exists() {
         return Ok(Vec::new());
     }
+    let input = |m: String| {
+        SearchError::Input(DesignError::key("--resume", m).in_file(&out.display().to_string()))
+    };
     if !resume {
-        return Err(SearchError::Io(format!(
+        return Err(input(format!(
             "{} already exists: pass --resume to continue that search, or choose another --out",
             csv.display()
         )));
     }
-    let input = |m: String| SearchError::Input(DesignError::key("--resume", m).in_file(&out.display().to_string()));
     let sj = out.join("search.json");
     let recorded = std::fs::read_to_string(&sj).ok().and_then(|t| {
         serde_json::from_str::<serde_json::Value>(&t)
@@ -104,7 +112,7 @@ fn previous_rows(out: &Path, resume: bool, key: &str, quiet: bool) -> Result<Vec
         }
         Some(_) => {}
     }
-    let r = read_rows(&csv).map_err(|e| input(e))?;
+    let r = read_rows(&csv).map_err(input)?;
     if let (Some(line), false) = (r.dropped_last, quiet) {
         eprintln!(
             "warning: {}: line {line} is a torn last row; it is dropped and evaluated again",
@@ -281,8 +289,13 @@ pub fn run_search(path: &Path, opts: &SearchOptions) -> Result<SearchResult, Sea
     std::fs::create_dir_all(out).map_err(|e| SearchError::Io(format!("{}: {e}", out.display())))?;
     let sj = out.join("search.json");
     let record = serde_json::json!({ "fingerprint": key, "file": path.display().to_string(), "search": &search });
-    write_atomic(&sj, serde_json::to_string_pretty(&record).unwrap_or_default().as_bytes())
-        .map_err(|e| SearchError::Io(format!("{}: {e}", sj.display())))?;
+    write_atomic(
+        &sj,
+        serde_json::to_string_pretty(&record)
+            .unwrap_or_default()
+            .as_bytes(),
+    )
+    .map_err(|e| SearchError::Io(format!("{}: {e}", sj.display())))?;
     let mut ev = Evaluator::new(&search, &base, out, previous, opts.quiet);
     let mut nobaffle = base.clone();
     nobaffle.baffles = Default::default();

@@ -117,11 +117,12 @@ impl CsvRow {
     /// figures where the run was ok.
     fn check(&self) -> Result<(), String> {
         if !["ok", "refused", "failed"].contains(&self.status.as_str()) {
-            return Err(format!("status '{}' is not ok, refused or failed", self.status));
+            return Err(format!(
+                "status '{}' is not ok, refused or failed",
+                self.status
+            ));
         }
-        if !self.geometry.is_empty()
-            && serde_json::from_str::<Realised>(&self.geometry).is_err()
-        {
+        if !self.geometry.is_empty() && serde_json::from_str::<Realised>(&self.geometry).is_err() {
             return Err("the geometry column does not read back (a torn row?)".into());
         }
         let figures = [
@@ -274,9 +275,9 @@ pub fn read_rows(path: &Path) -> Result<Resumed, String> {
             }
             Err(e) => {
                 return Err(format!(
-                    "{}: {e}: not a row of evaluations.csv (delete the file or choose another --out)",
-                    path.display()
-                ))
+                "{}: {e}: not a row of evaluations.csv (delete the file or choose another --out)",
+                path.display()
+            ))
             }
         }
     }

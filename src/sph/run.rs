@@ -95,7 +95,7 @@ impl Reporter {
         let frac = sim.time / ctl.end_time;
         if let Some(b) = &self.bar {
             b.set_position((frac * 1000.0) as u64);
-            if sim.steps % 50 == 0 {
+            if sim.steps.is_multiple_of(50) {
                 let rate = sim.steps as f64 / self.started.elapsed().as_secs_f64().max(1e-9);
                 b.set_message(format!(
                     "t={:.3} s, {} steps, {:.0} steps/s",

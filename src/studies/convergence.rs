@@ -278,16 +278,14 @@ fn resumed(
     csv_path: &Path,
 ) -> Result<HashMap<String, Row>, ConvergenceError> {
     let mut done: HashMap<String, Row> = HashMap::new();
-    if opts.resume {
-        if csv_path.exists() {
-            let rows: Vec<Row> =
-                crate::io::csv::read(&csv_path).map_err(|err| ConvergenceError::Io {
-                    path: csv_path.display().to_string(),
-                    err,
-                })?;
-            for r in rows {
-                done.insert(r.key(), r);
-            }
+    if opts.resume && csv_path.exists() {
+        let rows: Vec<Row> =
+            crate::io::csv::read(csv_path).map_err(|err| ConvergenceError::Io {
+                path: csv_path.display().to_string(),
+                err,
+            })?;
+        for r in rows {
+            done.insert(r.key(), r);
         }
     }
     Ok(done)

@@ -321,7 +321,10 @@ fn validate_baffles(b: &Baffles, t: &Tank) -> Result<(), DesignError> {
             if v == 0.0 {
                 return Err(DesignError::key(
                     key,
-                    format!("missing (or 0): baffles.holes = {} needs the hole size (m)", b.holes),
+                    format!(
+                        "missing (or 0): baffles.holes = {} needs the hole size (m)",
+                        b.holes
+                    ),
                 ));
             }
         }

@@ -8,8 +8,8 @@ use crate::io::atomic::write_atomic;
 use crate::io::csv::{fixed, sci};
 use crate::io::input::DesignError;
 use crate::io::vtk::{self, FrameSeries};
-use crate::sph::particles::Kind;
 use crate::sph::limits::Estimate;
+use crate::sph::particles::Kind;
 use crate::sph::run::{run, Progress, RunControl, Sampling};
 use crate::sph::solver::{Instability, Simulation};
 use crate::tank::design::Design;
@@ -50,6 +50,25 @@ pub struct Sample {
     /// largest fluid speed (m/s)
     #[serde(serialize_with = "fixed::<5, _>")]
     pub max_speed: f64,
+    /// the highest free surface anywhere in the tank (m above the floor): the largest height of
+    /// the wall gauges and of the surface lines across the tank
+    #[serde(default, serialize_with = "fixed::<6, _>")]
+    pub h_surface: f64,
+    /// horizontal force of the liquid on the tank (N; 2D: times the tank width):
+    /// M a(t) - sum m a_x of the liquid, where M a(t) is what the liquid as a rigid load exerts
+    #[serde(default, serialize_with = "sci::<6, _>")]
+    pub tank_force: f64,
+    /// the part of `tank_force` beyond the rigid-body load M a(t) (N): -sum m a_x of the liquid
+    #[serde(default, serialize_with = "sci::<6, _>")]
+    pub sloshing_force: f64,
+}
+
+impl Sample {
+    /// How far the liquid's force on the tank exceeds the rigid-body load (N): |F| - M a(t),
+    /// or 0 while the liquid pushes less than a rigid load would (at the start of a step).
+    pub fn load_beyond_rigid(&self) -> f64 {
+        (self.tank_force.abs() - (self.tank_force - self.sloshing_force).abs()).max(0.0)
+    }
 }
 
 /// `metrics.json`.
@@ -89,6 +108,13 @@ pub struct Metrics {
     pub peak_tau: f64,
     /// integral of |h_over_l - rest_h_over_l| d tau over the run
     pub integrated_sloshing: f64,
+    /// the highest free surface anywhere in the tank over L (wall gauges and the surface lines
+    /// across the tank, next to every baffle face): a design cannot lower it by moving the
+    /// climb away from the right wall
+    pub peak_surface_over_l: f64,
+    /// the largest load of the liquid on the tank beyond the rigid-body part (N): the largest
+    /// |tank_force| - M a(t) ([`Sample::load_beyond_rigid`])
+    pub peak_sloshing_force: f64,
     /// baffle volume of the realised geometry (m^3; 2D: per the tank width)
     pub baffle_volume_m3: f64,
     /// the largest |volume_drift|
@@ -101,8 +127,68 @@ pub struct Metrics {
     pub status: String,
     /// the diagnosis of an unstable run
     pub failure: Option<String>,
+    /// the same figures for the acceleration phase (0 <= t <= duration) and, when the run goes
+    /// on after it, the free phase (duration <= t <= end)
+    pub phases: Vec<PhaseMetrics>,
     /// the realised geometry
     pub geometry: Realised,
+}
+
+/// The figures of one phase of a run.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct PhaseMetrics {
+    /// `acceleration` or `free`
+    pub phase: String,
+    /// start (s)
+    pub t_start: f64,
+    /// end (s)
+    pub t_end: f64,
+    /// the largest h_right / L in the phase
+    pub peak_h_over_l: f64,
+    /// tau of that peak
+    pub peak_tau: f64,
+    /// integral of |h_over_l - rest| d tau over the phase
+    pub integrated_sloshing: f64,
+    /// the highest free surface anywhere over L in the phase
+    pub peak_surface_over_l: f64,
+    /// the largest load beyond the rigid-body part in the phase (N)
+    pub peak_sloshing_force: f64,
+}
+
+impl PhaseMetrics {
+    /// The figures of the samples with t0 <= t <= t1 (rest = H/L at t = 0).
+    fn of(phase: &str, samples: &[Sample], rest: f64, l: f64, (t0, t1): (f64, f64)) -> Self {
+        let inside: Vec<&Sample> = samples
+            .iter()
+            .filter(|s| s.t >= t0 - 1e-12 && s.t <= t1 + 1e-12)
+            .collect();
+        let peak = inside
+            .iter()
+            .copied()
+            .fold(None::<&Sample>, |b, s| match b {
+                Some(b) if b.h_over_l >= s.h_over_l => Some(b),
+                _ => Some(s),
+            });
+        PhaseMetrics {
+            phase: phase.into(),
+            t_start: t0,
+            t_end: t1,
+            peak_h_over_l: peak.map_or(rest, |s| s.h_over_l),
+            peak_tau: peak.map_or(0.0, |s| s.tau),
+            integrated_sloshing: inside
+                .windows(2)
+                .map(|w| {
+                    0.5 * ((w[0].h_over_l - rest).abs() + (w[1].h_over_l - rest).abs())
+                        * (w[1].tau - w[0].tau)
+                })
+                .sum(),
+            peak_surface_over_l: inside.iter().map(|s| s.h_surface / l).fold(0.0, f64::max),
+            peak_sloshing_force: inside
+                .iter()
+                .map(|s| s.load_beyond_rigid())
+                .fold(0.0, f64::max),
+        }
+    }
 }
 
 /// Options of a run.
@@ -175,13 +261,20 @@ pub fn run_design(design: &Design, opts: &RunOptions) -> Result<RunOutput, EvalE
 struct Gauges<const D: usize> {
     left: WallGauge<D>,
     right: WallGauge<D>,
+    /// vertical lines across the tank (next to every baffle face and every 4 dx between), for
+    /// the highest free surface anywhere
+    surface: Vec<WallGauge<D>>,
     length: f64,
+    /// what turns a 2D force per unit width into N: the tank width (1 in 3D)
+    force_scale: f64,
+    /// mass of the liquid (kg; kg/m in 2D)
+    fluid_mass: f64,
     /// sqrt(a/L) (with g in place of a when a = 0), so tau = t x this (1/s)
     tau_rate: f64,
 }
 
 impl<const D: usize> Gauges<D> {
-    fn new(design: &Design, geom: &Realised) -> Self {
+    fn new(design: &Design, geom: &Realised, fluid_mass: f64) -> Self {
         let dx = geom.dx;
         let offset = design.output.gauge_offset.unwrap_or(geom.layers as f64) * dx;
         let y_mid = 0.5 * geom.width;
@@ -193,7 +286,10 @@ impl<const D: usize> Gauges<D> {
         Gauges {
             left: WallGauge::<D>::near_wall(0.0, 1.0, offset, y_mid, geom.height, dx),
             right: WallGauge::<D>::near_wall(geom.length, -1.0, offset, y_mid, geom.height, dx),
+            surface: surface_lines::<D>(geom, offset, y_mid),
             length: geom.length,
+            force_scale: if D == 2 { geom.width } else { 1.0 },
+            fluid_mass,
             tau_rate: (a_ref / geom.length).sqrt(),
         }
     }
@@ -202,6 +298,11 @@ impl<const D: usize> Gauges<D> {
     fn sample(&self, sim: &Simulation<D>, v0: f64) -> Sample {
         let hl = self.left.height(sim);
         let hr = self.right.height(sim);
+        let h_surface = self
+            .surface
+            .iter()
+            .map(|g| g.height(sim))
+            .fold(hl.max(hr), f64::max);
         Sample {
             t: sim.time,
             tau: sim.time * self.tau_rate,
@@ -212,8 +313,41 @@ impl<const D: usize> Gauges<D> {
             kinetic_energy: sim.kinetic_energy(),
             dt: sim.dt,
             max_speed: sim.v_max,
+            h_surface,
+            tank_force: (self.fluid_mass * sim.params.body.lateral(sim.time)
+                - sim.fluid_force()[0])
+                * self.force_scale,
+            sloshing_force: -sim.fluid_force()[0] * self.force_scale,
         }
     }
+}
+
+/// Vertical lines for the highest free surface: `offset` in front of both faces of every
+/// baffle, and every 4 dx across the liquid between the wall gauges, leaving out lines inside a
+/// baffle. Each mirrors the liquid across the floor only (the wall gauges mirror their wall).
+fn surface_lines<const D: usize>(geom: &Realised, offset: f64, y_mid: f64) -> Vec<WallGauge<D>> {
+    let dx = geom.dx;
+    let half = 0.5 * geom.baffle_thickness;
+    let mut xs = Vec::new();
+    for &xb in &geom.baffle_x {
+        xs.push(xb - half - offset);
+        xs.push(xb + half + offset);
+    }
+    let step = 4.0 * dx;
+    let mut x = offset + step;
+    while x < geom.length - offset - 0.5 * step {
+        xs.push(x);
+        x += step;
+    }
+    let inside_baffle = |x: f64| geom.baffle_x.iter().any(|&xb| (x - xb).abs() < half + dx);
+    xs.into_iter()
+        .filter(|&x| x > 0.0 && x < geom.length && !inside_baffle(x))
+        .map(|x| {
+            let mut g = WallGauge::<D>::near_wall(0.0, 1.0, x, y_mid, geom.height, dx);
+            g.mirrors.retain(|m| m.normal[D - 1] != 0.0); // the floor only
+            g
+        })
+        .collect()
 }
 
 /// What a run of a design has found so far.
@@ -247,7 +381,12 @@ fn run_dim<const D: usize>(design: &Design, opts: &RunOptions) -> Result<RunOutp
     let geom = setup.realised.clone();
     let n_fluid = setup.particles.count(Kind::Fluid);
     let counts = (n_fluid, setup.particles.len() - n_fluid);
-    let gauges = Gauges::<D>::new(design, &geom);
+    let p = &setup.particles;
+    let fluid_mass = (0..p.len())
+        .filter(|&i| p.kind[i] == Kind::Fluid)
+        .map(|i| p.mass[i])
+        .sum();
+    let gauges = Gauges::<D>::new(design, &geom, fluid_mass);
     let started = Instant::now();
     let params0 = setup.params.clone();
     let summary =
@@ -367,6 +506,19 @@ fn summarise<const D: usize>(
         .iter()
         .map(|s| s.volume_drift.abs())
         .fold(0.0, f64::max);
+    let l = geom.length;
+    let whole = PhaseMetrics::of("whole", samples, rest, l, (0.0, time));
+    let t_acc = design.excitation.duration.min(time);
+    let mut phases = vec![PhaseMetrics::of(
+        "acceleration",
+        samples,
+        rest,
+        l,
+        (0.0, t_acc),
+    )];
+    if time > t_acc + 1e-12 {
+        phases.push(PhaseMetrics::of("free", samples, rest, l, (t_acc, time)));
+    }
     Metrics {
         design: design.name.clone(),
         dim: D,
@@ -385,12 +537,15 @@ fn summarise<const D: usize>(
         peak_h_over_l: peak,
         peak_tau,
         integrated_sloshing: integrated,
+        peak_surface_over_l: whole.peak_surface_over_l,
+        peak_sloshing_force: whole.peak_sloshing_force,
         baffle_volume_m3: geom.baffle_volume_m3,
         max_volume_drift: max_drift,
         gauge_x_left,
         gauge_x_right,
         status: status.0.clone(),
         failure: status.1.clone(),
+        phases,
         geometry: geom.clone(),
     }
 }

@@ -167,7 +167,11 @@ impl Lattice {
         let side = |n: i64| n as f64 + 2.0 * layers as f64;
         let count = side(nx) * side(nz) * if three { side(ny) } else { 1.0 };
         crate::sph::limits::check_particles(count).map_err(|m| {
-            let w = if three { format!(" x {}", t.width) } else { String::new() };
+            let w = if three {
+                format!(" x {}", t.width)
+            } else {
+                String::new()
+            };
             refuse(
                 "resolution.dx",
                 format!(

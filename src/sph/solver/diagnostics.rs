@@ -177,6 +177,18 @@ impl<const D: usize> Simulation<D> {
             .sum()
     }
 
+    /// Sum of m a over the fluid (N in 3D, N/m in 2D): the body force on the liquid plus the
+    /// force the boundary particles exert on it (fluid-fluid pairs cancel). With the felt body
+    /// force M a(t) taken away it is the wall force on the liquid, so the liquid pushes the tank
+    /// with M a(t) - this; at rest in the tank frame this is zero.
+    pub fn fluid_force(&self) -> SVector<f64, D> {
+        let p = &self.particles;
+        (0..p.len())
+            .filter(|&i| p.kind[i] == Kind::Fluid)
+            .map(|i| self.acc[i] * p.mass[i])
+            .sum()
+    }
+
     /// Pressure of particle k (Pa) from its current density.
     pub fn pressure(&self, k: usize) -> f64 {
         self.params.eos.pressure(self.particles.rho[k])

@@ -186,12 +186,17 @@ impl<const D: usize> Simulation<D> {
 mod tests {
     use super::*;
     use crate::sph::equations::Tait;
-    use crate::sph::kernel::{shape, KernelKind};
+    use crate::sph::kernel::KernelKind;
     use crate::sph::particles::group;
 
     /// A jittered 3D block of fluid above a fixed floor, with a few repulsive particles and a
     /// symmetry plane at x = 0, in random motion.
     fn cloud() -> Simulation<3> {
+        cloud_with(true)
+    }
+
+    /// The cloud, with or without its symmetry plane.
+    fn cloud_with(symmetry: bool) -> Simulation<3> {
         let dx = 0.01;
         let mut state = 987654321u64;
         let mut rnd = move || {
@@ -251,10 +256,14 @@ mod tests {
             damping_rate: 0.0,
             damping_until: 0.0,
             walls: vec![],
-            symmetry: vec![Plane {
-                point: SVector::zeros(),
-                normal: SVector::<f64, 3>::new(1.0, 0.0, 0.0),
-            }],
+            symmetry: if symmetry {
+                vec![Plane {
+                    point: SVector::zeros(),
+                    normal: SVector::<f64, 3>::new(1.0, 0.0, 0.0),
+                }]
+            } else {
+                Vec::new()
+            },
             repulsion: Repulsion {
                 r0: dx,
                 d: 1.0,
@@ -273,6 +282,7 @@ mod tests {
     /// (Monaghan 1992 momentum, continuity and artificial viscosity, Morris et al. 1997
     /// viscosity, Molteni & Colagrossi 2009 density diffusion, Monaghan 1994 repulsion), with
     /// the predicted state the force loop reads, written without the pair terms' algebra.
+    #[allow(clippy::needless_range_loop)] // j indexes several arrays and the images
     fn textbook_sums(sim: &Simulation<3>, i: usize) -> (SVector<f64, 3>, f64) {
         let p = &sim.particles;
         let prm = &sim.params;
@@ -362,6 +372,27 @@ mod tests {
                 sim.drho[i]
             );
         }
+    }
+
+    /// `fluid_force` is the rate of change of the liquid's momentum: over leapfrog steps the
+    /// momentum changes by exactly the trapezoidal impulse sum dt (F_n + F_n+1)/2 (no wall or
+    /// plane reflects a particle here).
+    #[test]
+    fn fluid_force_is_the_momentum_rate() {
+        let mut sim = cloud_with(false);
+        let p0 = sim.momentum();
+        let mut impulse = SVector::<f64, 3>::zeros();
+        for _ in 0..20 {
+            let (dt, f0) = (sim.dt, sim.fluid_force());
+            sim.step().unwrap();
+            impulse += (f0 + sim.fluid_force()) * (0.5 * dt);
+        }
+        let dp = sim.momentum() - p0;
+        assert!(dp.norm() > 1e-6, "the liquid must be pushed: {dp:?}");
+        assert!(
+            (dp - impulse).norm() <= 1e-9 * dp.norm(),
+            "momentum change {dp:?} against the impulse {impulse:?}"
+        );
     }
 
     /// The force loop gives bit-identical results on 1 and 3 threads.

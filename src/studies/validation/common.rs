@@ -143,7 +143,7 @@ pub fn run_scene_variant(
         work,
         crate::scene::SceneRun::quiet(),
     )
-        .map_err(|e| e.to_string())?;
+    .map_err(|e| e.to_string())?;
     let p = work.join("probes.csv");
     let t = Table::read(&p)?;
     let cols: Vec<Vec<f64>> = (0..t.header.len())
