@@ -11,7 +11,7 @@ use crate::io::vtk::{self, FrameSeries};
 use crate::sph::limits::Estimate;
 use crate::sph::particles::Kind;
 use crate::sph::run::{run, Progress, RunControl, Sampling};
-use crate::sph::solver::{Instability, Simulation};
+use crate::sph::solver::{DtBounds, Instability, Simulation, StepTimings};
 use crate::tank::design::Design;
 use crate::tank::gauge::WallGauge;
 use crate::tank::generator::{generate, Realised};
@@ -130,8 +130,27 @@ pub struct Metrics {
     /// the same figures for the acceleration phase (0 <= t <= duration) and, when the run goes
     /// on after it, the free phase (duration <= t <= end)
     pub phases: Vec<PhaseMetrics>,
+    /// where the wall time went and what bounded the time step
+    pub profile: Profile,
     /// the realised geometry
     pub geometry: Realised,
+}
+
+/// Where the wall time of a run went (s) and what set its time steps.
+#[derive(Clone, Debug, Default, Serialize, PartialEq)]
+pub struct Profile {
+    /// the time steps (the sum of `steps`)
+    pub solver_seconds: f64,
+    /// the phases of the steps: neighbour search, density, forces, integration
+    pub steps: StepTimings,
+    /// the gauges at every output interval (wall heights, surface lines, forces, peak snapshot)
+    pub gauges_seconds: f64,
+    /// writing VTK frames
+    pub frames_seconds: f64,
+    /// time steps per simulated second
+    pub steps_per_simulated_second: f64,
+    /// how many steps each limit of dt set
+    pub dt_bounds: DtBounds,
 }
 
 /// The figures of one phase of a run.
@@ -429,22 +448,39 @@ fn run_dim<const D: usize>(design: &Design, opts: &RunOptions) -> Result<RunOutp
         frame_every: opts.vtk_every,
         progress: opts.progress,
     };
+    let (mut t_gauges, mut t_frames) = (0.0, 0.0);
     let failure = run(&mut sim, &ctl, |sim, info| {
+        let t0 = Instant::now();
         let s = gauges.sample(sim, v0);
         if opts.capture_peak {
             rec.keep_peak(design, sim, s.h_over_l);
         }
         rec.samples.push(s);
-        match (&mut frames, info.frame) {
+        let t1 = Instant::now();
+        t_gauges += (t1 - t0).as_secs_f64();
+        let r = match (&mut frames, info.frame) {
             (Some(f), true) => f.write(sim).map_err(EvalError::Io),
             _ => Ok(()),
-        }
+        };
+        t_frames += t1.elapsed().as_secs_f64();
+        r
     })?;
     if let Some(f) = &frames {
         f.finish(&design.name).map_err(EvalError::Io)?;
     }
+    let tm = sim.timings;
+    let profile = Profile {
+        solver_seconds: tm.neighbour_search + tm.density + tm.forces + tm.integration,
+        steps: tm,
+        gauges_seconds: t_gauges,
+        frames_seconds: t_frames,
+        steps_per_simulated_second: sim.steps as f64 / sim.time.max(1e-300),
+        dt_bounds: sim.dt_bounds,
+    };
+    let mut metrics = summary(&rec.samples, Some(&sim), failure.as_ref());
+    metrics.profile = profile;
     Ok(RunOutput {
-        metrics: summary(&rec.samples, Some(&sim), failure.as_ref()),
+        metrics,
         samples: rec.samples,
         failure,
         peak_snapshot: rec.peak.map(|p| p.1),
@@ -546,6 +582,7 @@ fn summarise<const D: usize>(
         status: status.0.clone(),
         failure: status.1.clone(),
         phases,
+        profile: Profile::default(),
         geometry: geom.clone(),
     }
 }

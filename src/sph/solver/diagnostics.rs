@@ -76,13 +76,22 @@ impl<const D: usize> Simulation<D> {
         }
         let h = self.kernel.h();
         let c0 = self.params.eos.c0;
+        // the three limits of dt = C min(...), and which one sets this step
         let mut lim = h / (c0 + self.v_max);
+        let mut bound = 0;
         if self.a_max > 0.0 {
-            lim = lim.min((h / self.a_max).sqrt());
+            let force = (h / self.a_max).sqrt();
+            if force < lim {
+                (lim, bound) = (force, 1);
+            }
         }
         if self.params.mu > 0.0 {
-            lim = lim.min(h * h * self.params.eos.rho0 / self.params.mu);
+            let viscous = h * h * self.params.eos.rho0 / self.params.mu;
+            if viscous < lim {
+                (lim, bound) = (viscous, 2);
+            }
         }
+        self.dt_bounds.count(bound);
         self.dt = self.params.cfl * lim;
         // written so that a NaN dt also stops the run
         if self.dt.is_nan() || self.dt < self.params.dt_floor {

@@ -29,7 +29,7 @@ use serde::Serialize;
 /// Wall time spent in each phase of the steps (s): neighbour search (cell sort and grid),
 /// density (prediction, and the summation pass where used), forces (the interaction loop with the
 /// continuity equation), integration (kicks, drift, walls, diagnostics).
-#[derive(Clone, Copy, Debug, Default, Serialize)]
+#[derive(Clone, Copy, Debug, Default, Serialize, PartialEq)]
 pub struct StepTimings {
     /// cell sort and grid build
     pub neighbour_search: f64,
@@ -39,6 +39,29 @@ pub struct StepTimings {
     pub forces: f64,
     /// kicks, drift, walls, diagnostics
     pub integration: f64,
+}
+
+/// How many time steps each limit of dt = C min(h/(c0 + v_max), sqrt(h/a_max), h^2 rho0/mu)
+/// has set (the first, computed at t = 0, included; the step that lands on the end time is
+/// shortened and still counted by its limit).
+#[derive(Clone, Copy, Debug, Default, Serialize, PartialEq, Eq)]
+pub struct DtBounds {
+    /// the acoustic CFL limit h/(c0 + v_max)
+    pub cfl: u64,
+    /// the force limit sqrt(h/a_max)
+    pub force: u64,
+    /// the viscous limit h^2 rho0/mu
+    pub viscous: u64,
+}
+
+impl DtBounds {
+    fn count(&mut self, bound: u8) {
+        match bound {
+            0 => self.cfl += 1,
+            1 => self.force += 1,
+            _ => self.viscous += 1,
+        }
+    }
 }
 
 /// A running simulation.
@@ -63,6 +86,8 @@ pub struct Simulation<const D: usize> {
     pub a_max: f64,
     /// accumulated wall time of each phase of the steps taken (s)
     pub timings: StepTimings,
+    /// how many time steps each limit of dt has set
+    pub dt_bounds: DtBounds,
     acc: Vec<SVector<f64, D>>,
     drho: Vec<f64>,
     vel_pred: Vec<SVector<f64, D>>,
@@ -97,6 +122,7 @@ impl<const D: usize> Simulation<D> {
             v_max: 0.0,
             a_max: 0.0,
             timings: StepTimings::default(),
+            dt_bounds: DtBounds::default(),
             acc: vec![SVector::zeros(); n],
             drho: vec![0.0; n],
             vel_pred: vec![SVector::zeros(); n],
@@ -393,6 +419,25 @@ mod tests {
             (dp - impulse).norm() <= 1e-9 * dp.norm(),
             "momentum change {dp:?} against the impulse {impulse:?}"
         );
+    }
+
+    /// Every time step is set by one of the three limits, and the one counted is the smallest.
+    #[test]
+    fn each_step_counts_the_limit_that_set_it() {
+        let mut sim = cloud();
+        for _ in 0..10 {
+            sim.step().unwrap();
+        }
+        let b = sim.dt_bounds;
+        assert_eq!(b.cfl + b.force + b.viscous, sim.steps + 1, "{b:?}");
+        // the cloud moves slowly against c0 = 20 m/s: the acoustic limit sets every step
+        // unless the force limit is smaller; check the last one against the formulas
+        let h = sim.kernel.h();
+        let cfl = h / (sim.params.eos.c0 + sim.v_max);
+        let force = (h / sim.a_max).sqrt();
+        let viscous = h * h * sim.params.eos.rho0 / sim.params.mu;
+        let want = cfl.min(force).min(viscous);
+        assert_eq!(sim.dt, sim.params.cfl * want);
     }
 
     /// The force loop gives bit-identical results on 1 and 3 threads.
