@@ -310,3 +310,64 @@ damping_until = 4.0
         100.0 * perr
     );
 }
+
+/// The load on a baffle: a full-height baffle in the middle of a tank held at a = 0.5 m/s^2
+/// until the liquid settles (relaxation to 4 s) carries the felt force of the compartment it
+/// holds back, M_c a = rho0 W h0 L_c a (the hydrostatic difference rho0 g W (hL^2 - hR^2)/2 of
+/// its two tilted faces). Measured: 1.865 N against 1.890 N (-1.3 %).
+#[test]
+fn baffle_holds_its_compartment_on_the_steady_tilt() {
+    let a = 0.5;
+    let d = design(&format!(
+        r#"
+name = "tilt-baffle"
+[tank]
+length = 0.370
+height = 0.140
+width = 0.30
+fill = 0.5
+[excitation]
+acceleration = {a}
+duration = 6.0
+ramp = 1.0
+end_time = 5.0
+[baffles]
+count = 1
+height = 0.14
+thickness = 0.01
+[resolution]
+dx = 0.005
+dim = 2
+[solver]
+damping_rate = 4.0
+damping_until = 4.0
+"#
+    ));
+    let out = run_design(&d, &RunOptions::default()).unwrap();
+    assert!(out.failure.is_none(), "{:?}", out.failure);
+    let g = &out.metrics.geometry;
+    let t = &out.baffle_loads;
+    assert_eq!(t.header[1], "baffle_0_force");
+    let held: Vec<f64> = t
+        .rows
+        .iter()
+        .filter(|r| r[0].parse::<f64>().unwrap() >= 4.0)
+        .map(|r| r[1].parse().unwrap())
+        .collect();
+    let force = held.iter().sum::<f64>() / held.len() as f64;
+    let lc = g.baffle_x[0] - 0.5 * g.baffle_thickness;
+    let want = 1000.0 * g.width * g.fill_height * lc * a;
+    println!(
+        "baffle on the steady tilt: {force:.4} N against M_c a = {want:.4} N ({:+.2} %)",
+        100.0 * (force / want - 1.0)
+    );
+    assert!(
+        (force / want - 1.0).abs() < 0.03,
+        "{force} N against {want} N"
+    );
+    let peak = &out.metrics.baffles[0];
+    assert!(
+        peak.peak_force >= force && peak.peak_pressure > 0.0,
+        "{peak:?}"
+    );
+}

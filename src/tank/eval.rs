@@ -5,7 +5,7 @@
 //! `sloshing-opt eval`.
 
 use crate::io::atomic::write_atomic;
-use crate::io::csv::{fixed, sci};
+use crate::io::csv::{fixed, sci, Table};
 use crate::io::input::DesignError;
 use crate::io::vtk::{self, FrameSeries};
 use crate::sph::limits::Estimate;
@@ -15,6 +15,7 @@ use crate::sph::solver::{DtBounds, Instability, Simulation, StepTimings};
 use crate::tank::design::Design;
 use crate::tank::gauge::WallGauge;
 use crate::tank::generator::{generate, Realised};
+use crate::tank::loads::{BaffleLoad, BaffleLoads};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -130,6 +131,8 @@ pub struct Metrics {
     /// the same figures for the acceleration phase (0 <= t <= duration) and, when the run goes
     /// on after it, the free phase (duration <= t <= end)
     pub phases: Vec<PhaseMetrics>,
+    /// the peak force and pressure of every baffle (`baffles.csv` has their time series)
+    pub baffles: Vec<BaffleLoad>,
     /// where the wall time went and what bounded the time step
     pub profile: Profile,
     /// the realised geometry
@@ -248,6 +251,8 @@ pub struct RunOutput {
     pub failure: Option<Instability>,
     /// all particles at the instant of peak H/L (with `capture_peak`)
     pub peak_snapshot: Option<vtkio::Vtk>,
+    /// the loads on the baffles at every output interval (`baffles.csv`; empty without baffles)
+    pub baffle_loads: Table,
 }
 
 /// Errors of an evaluation: bad input or failed output.
@@ -432,6 +437,7 @@ fn run_dim<const D: usize>(design: &Design, opts: &RunOptions) -> Result<RunOutp
                 samples: Vec::new(),
                 failure: Some(inst),
                 peak_snapshot: None,
+                baffle_loads: Table::default(),
             });
         }
     };
@@ -449,6 +455,7 @@ fn run_dim<const D: usize>(design: &Design, opts: &RunOptions) -> Result<RunOutp
         progress: opts.progress,
     };
     let (mut t_gauges, mut t_frames) = (0.0, 0.0);
+    let mut loads = BaffleLoads::new(&geom);
     let failure = run(&mut sim, &ctl, |sim, info| {
         let t0 = Instant::now();
         let s = gauges.sample(sim, v0);
@@ -456,6 +463,7 @@ fn run_dim<const D: usize>(design: &Design, opts: &RunOptions) -> Result<RunOutp
             rec.keep_peak(design, sim, s.h_over_l);
         }
         rec.samples.push(s);
+        loads.sample(sim);
         let t1 = Instant::now();
         t_gauges += (t1 - t0).as_secs_f64();
         let r = match (&mut frames, info.frame) {
@@ -479,11 +487,17 @@ fn run_dim<const D: usize>(design: &Design, opts: &RunOptions) -> Result<RunOutp
     };
     let mut metrics = summary(&rec.samples, Some(&sim), failure.as_ref());
     metrics.profile = profile;
+    metrics.baffles = loads.peaks();
     Ok(RunOutput {
         metrics,
         samples: rec.samples,
         failure,
         peak_snapshot: rec.peak.map(|p| p.1),
+        baffle_loads: if loads.is_empty() {
+            Table::default()
+        } else {
+            loads.table()
+        },
     })
 }
 
@@ -582,6 +596,7 @@ fn summarise<const D: usize>(
         status: status.0.clone(),
         failure: status.1.clone(),
         phases,
+        baffles: Vec::new(),
         profile: Profile::default(),
         geometry: geom.clone(),
     }
@@ -606,6 +621,10 @@ pub fn evaluate(
     std::fs::create_dir_all(out_dir).map_err(|e| io_err(out_dir, e))?;
     let ts = out_dir.join("timeseries.csv");
     crate::io::csv::write(&ts, &out.samples).map_err(|e| io_err(&ts, e))?;
+    if !out.baffle_loads.header.is_empty() {
+        let b = out_dir.join("baffles.csv");
+        out.baffle_loads.write(&b).map_err(|e| io_err(&b, e))?;
+    }
     let mj = out_dir.join("metrics.json");
     let json =
         serde_json::to_string_pretty(&out.metrics).map_err(|e| EvalError::Io(e.to_string()))?;

@@ -5,3 +5,4 @@ pub mod design;
 pub mod eval;
 pub mod gauge;
 pub mod generator;
+pub mod loads;

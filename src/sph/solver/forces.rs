@@ -208,6 +208,44 @@ impl<const D: usize> Simulation<D> {
         }
     }
 
+    /// The force the liquid exerts on the boundary particles selected by `on` (by sorted index;
+    /// N in 3D, N/m in 2D): minus the sum over their fluid neighbours i of m_i times the pair
+    /// acceleration of i, from the same pair terms as the force loop and the state it last
+    /// read (symmetry images are not included: a tank's baffles have none).
+    pub fn boundary_force(&self, on: impl Fn(usize) -> bool) -> SVector<f64, D> {
+        use crate::sph::kernel::shape;
+        match self.kernel.kind() {
+            KernelKind::CubicSpline => self.boundary_force_as::<shape::Cubic>(&on),
+            KernelKind::WendlandC2 => self.boundary_force_as::<shape::Wendland>(&on),
+            KernelKind::Poly6 => self.boundary_force_as::<shape::Poly6>(&on),
+            KernelKind::Spiky => self.boundary_force_as::<shape::Spiky>(&on),
+            KernelKind::Lucy => self.boundary_force_as::<shape::Lucy>(&on),
+            KernelKind::Gaussian => self.boundary_force_as::<shape::Gaussian>(&on),
+        }
+    }
+
+    fn boundary_force_as<S: Shape>(&self, on: &dyn Fn(usize) -> bool) -> SVector<f64, D> {
+        let pairs = self.pair_terms::<S>();
+        let p = &self.particles;
+        let support = self.kernel.support();
+        let mut f = SVector::<f64, D>::zeros();
+        for j in (0..p.len()).filter(|&j| p.kind[j] != Kind::Fluid && on(j)) {
+            let pj = pairs.particle(j, pairs.vel[j]);
+            self.grid
+                .for_each_neighbor(&p.pos, &p.pos[j], support, |i, d, r2| {
+                    if p.kind[i] != Kind::Fluid {
+                        return;
+                    }
+                    // d = x_j - x_i; the pair terms take r_ij = x_i - x_j
+                    let pi = pairs.particle(i, pairs.vel[i]);
+                    if let Some(o) = pairs.pair(&pi, &pj, &(-d), r2) {
+                        f -= o.a_i * p.mass[i];
+                    }
+                });
+        }
+        f
+    }
+
     /// The pair equations with their constants and the arrays of the predicted state.
     pub(super) fn pair_terms<S: Shape>(&self) -> PairTerms<'_, S, D> {
         let prm = &self.params;

@@ -1,0 +1,104 @@
+//! Loads on baffles: the horizontal force of the liquid on every baffle (N) and the highest
+//! pressure of its particles (Pa), at every output interval (`baffles.csv`) and at their peak
+//! (`metrics.json`).
+
+use crate::io::csv::Table;
+use crate::sph::particles::group;
+use crate::sph::solver::Simulation;
+use crate::tank::generator::Realised;
+use serde::Serialize;
+
+/// The peak loads of one baffle.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct BaffleLoad {
+    /// x of the baffle's centre (m)
+    pub x: f64,
+    /// the largest |horizontal force| of the liquid on it (N; 2D: times the tank width)
+    pub peak_force: f64,
+    /// the highest pressure of its particles (Pa)
+    pub peak_pressure: f64,
+}
+
+/// The baffles of a tank and their loads over a run.
+pub struct BaffleLoads {
+    /// (centre x, half thickness + dx/2) of every baffle (m)
+    baffles: Vec<(f64, f64)>,
+    /// 2D: the tank width (force per width -> N); 3D: 1
+    scale: f64,
+    /// t, then the force and the highest pressure of every baffle
+    rows: Vec<Vec<f64>>,
+}
+
+impl BaffleLoads {
+    /// The baffles of a realised tank.
+    pub fn new(geom: &Realised) -> Self {
+        let reach = 0.5 * geom.baffle_thickness + 0.5 * geom.dx;
+        BaffleLoads {
+            baffles: geom.baffle_x.iter().map(|&x| (x, reach)).collect(),
+            scale: if geom.dim == 2 { geom.width } else { 1.0 },
+            rows: Vec::new(),
+        }
+    }
+
+    /// Whether the tank has baffles (without, nothing is computed or written).
+    pub fn is_empty(&self) -> bool {
+        self.baffles.is_empty()
+    }
+
+    /// The force on and the highest pressure of every baffle now.
+    pub fn sample<const D: usize>(&mut self, sim: &Simulation<D>) {
+        if self.baffles.is_empty() {
+            return;
+        }
+        let p = &sim.particles;
+        let mut row = vec![sim.time];
+        let mut pmax = Vec::with_capacity(self.baffles.len());
+        for &(xb, reach) in &self.baffles {
+            let of = |j: usize| p.group[j] == group::BAFFLE && (p.pos[j][0] - xb).abs() < reach;
+            row.push(sim.boundary_force(of)[0] * self.scale);
+            let pm = (0..p.len())
+                .filter(|&j| of(j))
+                .map(|j| sim.pressure(j))
+                .fold(f64::NEG_INFINITY, f64::max);
+            pmax.push(pm);
+        }
+        row.extend(pmax);
+        self.rows.push(row);
+    }
+
+    /// `baffles.csv`: t and, per baffle k, `baffle_k_force` (N) and `baffle_k_pmax` (Pa).
+    pub fn table(&self) -> Table {
+        let n = self.baffles.len();
+        let mut header = vec!["t".to_string()];
+        header.extend((0..n).map(|k| format!("baffle_{k}_force")));
+        header.extend((0..n).map(|k| format!("baffle_{k}_pmax")));
+        Table {
+            header,
+            rows: self
+                .rows
+                .iter()
+                .map(|r| {
+                    let mut cells = vec![format!("{:.6}", r[0])];
+                    cells.extend(r[1..].iter().map(|v| format!("{v:.6e}")));
+                    cells
+                })
+                .collect(),
+        }
+    }
+
+    /// The peak loads of every baffle.
+    pub fn peaks(&self) -> Vec<BaffleLoad> {
+        let n = self.baffles.len();
+        (0..n)
+            .map(|k| BaffleLoad {
+                x: self.baffles[k].0,
+                peak_force: self.rows.iter().map(|r| r[1 + k].abs()).fold(0.0, f64::max),
+                peak_pressure: self
+                    .rows
+                    .iter()
+                    .map(|r| r[1 + n + k])
+                    .fold(f64::NEG_INFINITY, f64::max),
+            })
+            .collect()
+    }
+}
