@@ -94,6 +94,33 @@ fn design(text: &str) -> Design {
     Design::from_toml(text, "test.toml").unwrap()
 }
 
+/// The Rajagounder tank half full in 2D at dx = 5 mm, held at `a` (ramped over 1 s, until 6 s)
+/// with velocity relaxation until 4 s so it settles on the steady tilt, to `end_time`, with
+/// `extra` tables (baffles).
+fn tilt_design(name: &str, a: f64, end_time: f64, extra: &str) -> Design {
+    design(&format!(
+        r#"
+name = "{name}"
+[tank]
+length = 0.370
+height = 0.140
+width = 0.30
+fill = 0.5
+[excitation]
+acceleration = {a}
+duration = 6.0
+ramp = 1.0
+end_time = {end_time}
+{extra}[resolution]
+dx = 0.005
+dim = 2
+[solver]
+damping_rate = 4.0
+damping_until = 4.0
+"#
+    ))
+}
+
 /// Test 4: a 2D tank at rest for 1 s stays at rest with hydrostatic pressure.
 #[test]
 fn hydrostatic_tank_stays_at_rest() {
@@ -190,27 +217,7 @@ dim = 2
 #[test]
 fn steady_tilt_and_free_sloshing_period() {
     let a = 0.5;
-    let d = design(&format!(
-        r#"
-name = "tilt"
-[tank]
-length = 0.370
-height = 0.140
-width = 0.30
-fill = 0.5
-[excitation]
-acceleration = {a}
-duration = 6.0
-ramp = 1.0
-end_time = 9.0
-[resolution]
-dx = 0.005
-dim = 2
-[solver]
-damping_rate = 4.0
-damping_until = 4.0
-"#
-    ));
+    let d = tilt_design("tilt", a, 9.0, "");
     let out = run_design(&d, &RunOptions::default()).unwrap();
     assert!(out.failure.is_none(), "{:?}", out.failure);
     let m = &out.metrics;
@@ -318,31 +325,12 @@ damping_until = 4.0
 #[test]
 fn baffle_holds_its_compartment_on_the_steady_tilt() {
     let a = 0.5;
-    let d = design(&format!(
-        r#"
-name = "tilt-baffle"
-[tank]
-length = 0.370
-height = 0.140
-width = 0.30
-fill = 0.5
-[excitation]
-acceleration = {a}
-duration = 6.0
-ramp = 1.0
-end_time = 5.0
-[baffles]
-count = 1
-height = 0.14
-thickness = 0.01
-[resolution]
-dx = 0.005
-dim = 2
-[solver]
-damping_rate = 4.0
-damping_until = 4.0
-"#
-    ));
+    let d = tilt_design(
+        "tilt-baffle",
+        a,
+        5.0,
+        "[baffles]\ncount = 1\nheight = 0.14\nthickness = 0.01\n",
+    );
     let out = run_design(&d, &RunOptions::default()).unwrap();
     assert!(out.failure.is_none(), "{:?}", out.failure);
     let g = &out.metrics.geometry;

@@ -35,6 +35,12 @@ pub fn write_atomic_with(
     Ok(())
 }
 
+/// Write `value` as pretty-printed JSON to `path` atomically.
+pub fn write_json(path: &Path, value: &impl serde::Serialize) -> std::io::Result<()> {
+    let text = serde_json::to_string_pretty(value).map_err(std::io::Error::other)?;
+    write_atomic(path, text.as_bytes())
+}
+
 /// Give the new file the mode of the file it replaces, or rw-r--r-- for a new one (a
 /// temporary file is created rw------- for privacy; results are meant to be read).
 #[cfg(unix)]

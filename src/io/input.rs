@@ -52,18 +52,22 @@ pub fn parse_toml<T: serde::de::DeserializeOwned>(
     })
 }
 
+/// The text of an input file (`what` names its kind in the error).
+pub fn read_text(path: &Path, what: &str) -> Result<String, DesignError> {
+    std::fs::read_to_string(path).map_err(|e| DesignError {
+        file: path.display().to_string(),
+        key: String::new(),
+        message: format!("cannot read the {what} file: {e}"),
+    })
+}
+
 /// Read a TOML file (`what` names its kind in the error) into `T`.
 pub fn read_toml<T: serde::de::DeserializeOwned>(
     path: &Path,
     what: &str,
 ) -> Result<T, DesignError> {
-    let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| DesignError {
-        file: file.clone(),
-        key: String::new(),
-        message: format!("cannot read the {what} file: {e}"),
-    })?;
-    parse_toml(&text, &file)
+    let text = read_text(path, what)?;
+    parse_toml(&text, &path.display().to_string())
 }
 
 /// The file stem of a path, or `default`.

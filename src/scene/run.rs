@@ -3,7 +3,7 @@
 
 use super::probes::{self, ProbeTable};
 use super::{Scene, SceneError};
-use crate::io::atomic::write_atomic;
+use crate::io::atomic::write_json;
 use crate::io::vtk::FrameSeries;
 use crate::sph::limits::Estimate;
 use crate::sph::particles::Kind;
@@ -205,12 +205,6 @@ fn run_dim<const D: usize>(
         warnings,
     };
     let p = out_dir.join("summary.json");
-    write_atomic(
-        &p,
-        serde_json::to_string_pretty(&summary)
-            .unwrap_or_default()
-            .as_bytes(),
-    )
-    .map_err(|e| SceneError::Io(format!("{}: {e}", p.display())))?;
+    write_json(&p, &summary).map_err(|e| SceneError::Io(format!("{}: {e}", p.display())))?;
     Ok(summary)
 }

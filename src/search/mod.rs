@@ -289,13 +289,8 @@ pub fn run_search(path: &Path, opts: &SearchOptions) -> Result<SearchResult, Sea
     std::fs::create_dir_all(out).map_err(|e| SearchError::Io(format!("{}: {e}", out.display())))?;
     let sj = out.join("search.json");
     let record = serde_json::json!({ "fingerprint": key, "file": path.display().to_string(), "search": &search });
-    write_atomic(
-        &sj,
-        serde_json::to_string_pretty(&record)
-            .unwrap_or_default()
-            .as_bytes(),
-    )
-    .map_err(|e| SearchError::Io(format!("{}: {e}", sj.display())))?;
+    crate::io::atomic::write_json(&sj, &record)
+        .map_err(|e| SearchError::Io(format!("{}: {e}", sj.display())))?;
     let mut ev = Evaluator::new(&search, &base, out, previous, opts.quiet);
     let mut nobaffle = base.clone();
     nobaffle.baffles = Default::default();

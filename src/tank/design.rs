@@ -1,7 +1,7 @@
 //! Tank-and-baffle design files (TOML). Every key, its unit and default are documented in
 //! `docs/design-format.md`; unknown keys are errors.
 
-use crate::io::input::{parse_toml, stem_or, DesignError};
+use crate::io::input::{parse_toml, read_text, stem_or, DesignError};
 use crate::sph::options::SolverOptions;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -160,13 +160,8 @@ impl Design {
 
     /// Read and parse a design file.
     pub fn from_file(path: &Path) -> Result<Design, DesignError> {
-        let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| DesignError {
-            file: file.clone(),
-            key: String::new(),
-            message: format!("cannot read the design file: {e}"),
-        })?;
-        Design::from_toml(&text, &file)
+        let text = read_text(path, "design")?;
+        Design::from_toml(&text, &path.display().to_string())
     }
 
     /// Check every value against its allowed range (geometry that depends on dx is checked by the

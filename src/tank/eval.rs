@@ -4,7 +4,7 @@
 //! time series out) that the search calls for every candidate; [`evaluate`] adds the files of
 //! `sloshing-opt eval`.
 
-use crate::io::atomic::write_atomic;
+use crate::io::atomic::write_json;
 use crate::io::csv::{fixed, sci, Table};
 use crate::io::input::DesignError;
 use crate::io::vtk::{self, FrameSeries};
@@ -312,7 +312,7 @@ impl<const D: usize> Gauges<D> {
             right: WallGauge::<D>::near_wall(geom.length, -1.0, offset, y_mid, geom.height, dx),
             surface: surface_lines::<D>(geom, offset, y_mid),
             length: geom.length,
-            force_scale: if D == 2 { geom.width } else { 1.0 },
+            force_scale: geom.force_scale(),
             fluid_mass,
             tau_rate: (a_ref / geom.length).sqrt(),
         }
@@ -327,6 +327,7 @@ impl<const D: usize> Gauges<D> {
             .iter()
             .map(|g| g.height(sim))
             .fold(hl.max(hr), f64::max);
+        let fluid_fx = sim.fluid_force()[0];
         Sample {
             t: sim.time,
             tau: sim.time * self.tau_rate,
@@ -338,10 +339,9 @@ impl<const D: usize> Gauges<D> {
             dt: sim.dt,
             max_speed: sim.v_max,
             h_surface,
-            tank_force: (self.fluid_mass * sim.params.body.lateral(sim.time)
-                - sim.fluid_force()[0])
+            tank_force: (self.fluid_mass * sim.params.body.lateral(sim.time) - fluid_fx)
                 * self.force_scale,
-            sloshing_force: -sim.fluid_force()[0] * self.force_scale,
+            sloshing_force: -fluid_fx * self.force_scale,
         }
     }
 }
@@ -626,8 +626,6 @@ pub fn evaluate(
         out.baffle_loads.write(&b).map_err(|e| io_err(&b, e))?;
     }
     let mj = out_dir.join("metrics.json");
-    let json =
-        serde_json::to_string_pretty(&out.metrics).map_err(|e| EvalError::Io(e.to_string()))?;
-    write_atomic(&mj, json.as_bytes()).map_err(|e| io_err(&mj, e))?;
+    write_json(&mj, &out.metrics).map_err(|e| io_err(&mj, e))?;
     Ok(out)
 }

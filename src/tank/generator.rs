@@ -50,6 +50,18 @@ pub struct Realised {
     pub baffle_volume_m3: f64,
 }
 
+impl Realised {
+    /// What turns a 2D force per unit width into a force on the tank (N): the tank width in 2D,
+    /// 1 in 3D.
+    pub fn force_scale(&self) -> f64 {
+        if self.dim == 2 {
+            self.width
+        } else {
+            1.0
+        }
+    }
+}
+
 /// Everything a run of a design needs.
 pub struct Setup<const D: usize> {
     /// the particles

@@ -35,7 +35,7 @@ impl BaffleLoads {
         let reach = 0.5 * geom.baffle_thickness + 0.5 * geom.dx;
         BaffleLoads {
             baffles: geom.baffle_x.iter().map(|&x| (x, reach)).collect(),
-            scale: if geom.dim == 2 { geom.width } else { 1.0 },
+            scale: geom.force_scale(),
             rows: Vec::new(),
         }
     }
@@ -45,23 +45,32 @@ impl BaffleLoads {
         self.baffles.is_empty()
     }
 
-    /// The force on and the highest pressure of every baffle now.
+    /// The force on and the highest pressure of every baffle now, in one pass over the
+    /// particles for each.
     pub fn sample<const D: usize>(&mut self, sim: &Simulation<D>) {
         if self.baffles.is_empty() {
             return;
         }
         let p = &sim.particles;
-        let mut row = vec![sim.time];
-        let mut pmax = Vec::with_capacity(self.baffles.len());
-        for &(xb, reach) in &self.baffles {
-            let of = |j: usize| p.group[j] == group::BAFFLE && (p.pos[j][0] - xb).abs() < reach;
-            row.push(sim.boundary_force(of)[0] * self.scale);
-            let pm = (0..p.len())
-                .filter(|&j| of(j))
-                .map(|j| sim.pressure(j))
-                .fold(f64::NEG_INFINITY, f64::max);
-            pmax.push(pm);
+        let baffle_of = |j: usize| {
+            (p.group[j] == group::BAFFLE)
+                .then(|| {
+                    self.baffles
+                        .iter()
+                        .position(|&(xb, reach)| (p.pos[j][0] - xb).abs() < reach)
+                })
+                .flatten()
+        };
+        let n = self.baffles.len();
+        let forces = sim.boundary_forces(baffle_of, n);
+        let mut pmax = vec![f64::NEG_INFINITY; n];
+        for j in 0..p.len() {
+            if let Some(k) = baffle_of(j) {
+                pmax[k] = pmax[k].max(sim.pressure(j));
+            }
         }
+        let mut row = vec![sim.time];
+        row.extend(forces.iter().map(|f| f[0] * self.scale));
         row.extend(pmax);
         self.rows.push(row);
     }

@@ -208,28 +208,41 @@ impl<const D: usize> Simulation<D> {
         }
     }
 
-    /// The force the liquid exerts on the boundary particles selected by `on` (by sorted index;
-    /// N in 3D, N/m in 2D): minus the sum over their fluid neighbours i of m_i times the pair
-    /// acceleration of i, from the same pair terms as the force loop and the state it last
-    /// read (symmetry images are not included: a tank's baffles have none).
-    pub fn boundary_force(&self, on: impl Fn(usize) -> bool) -> SVector<f64, D> {
+    /// The force the liquid exerts on `n` groups of boundary particles (N in 3D, N/m in 2D),
+    /// in one pass: `group_of(j)` (by sorted index) names the group of boundary particle j, or
+    /// None. Each group's force is minus the sum over the fluid neighbours i of its particles of
+    /// m_i times the pair acceleration of i, from the same pair terms as the force loop and the
+    /// state it last read (symmetry images are not included: a tank's baffles have none).
+    pub fn boundary_forces(
+        &self,
+        group_of: impl Fn(usize) -> Option<usize>,
+        n: usize,
+    ) -> Vec<SVector<f64, D>> {
         use crate::sph::kernel::shape;
+        let g = &group_of;
         match self.kernel.kind() {
-            KernelKind::CubicSpline => self.boundary_force_as::<shape::Cubic>(&on),
-            KernelKind::WendlandC2 => self.boundary_force_as::<shape::Wendland>(&on),
-            KernelKind::Poly6 => self.boundary_force_as::<shape::Poly6>(&on),
-            KernelKind::Spiky => self.boundary_force_as::<shape::Spiky>(&on),
-            KernelKind::Lucy => self.boundary_force_as::<shape::Lucy>(&on),
-            KernelKind::Gaussian => self.boundary_force_as::<shape::Gaussian>(&on),
+            KernelKind::CubicSpline => self.boundary_forces_as::<shape::Cubic>(g, n),
+            KernelKind::WendlandC2 => self.boundary_forces_as::<shape::Wendland>(g, n),
+            KernelKind::Poly6 => self.boundary_forces_as::<shape::Poly6>(g, n),
+            KernelKind::Spiky => self.boundary_forces_as::<shape::Spiky>(g, n),
+            KernelKind::Lucy => self.boundary_forces_as::<shape::Lucy>(g, n),
+            KernelKind::Gaussian => self.boundary_forces_as::<shape::Gaussian>(g, n),
         }
     }
 
-    fn boundary_force_as<S: Shape>(&self, on: &dyn Fn(usize) -> bool) -> SVector<f64, D> {
+    fn boundary_forces_as<S: Shape>(
+        &self,
+        group_of: &dyn Fn(usize) -> Option<usize>,
+        n: usize,
+    ) -> Vec<SVector<f64, D>> {
         let pairs = self.pair_terms::<S>();
         let p = &self.particles;
         let support = self.kernel.support();
-        let mut f = SVector::<f64, D>::zeros();
-        for j in (0..p.len()).filter(|&j| p.kind[j] != Kind::Fluid && on(j)) {
+        let mut f = vec![SVector::<f64, D>::zeros(); n];
+        for j in (0..p.len()).filter(|&j| p.kind[j] != Kind::Fluid) {
+            let Some(k) = group_of(j).filter(|&k| k < n) else {
+                continue;
+            };
             let pj = pairs.particle(j, pairs.vel[j]);
             self.grid
                 .for_each_neighbor(&p.pos, &p.pos[j], support, |i, d, r2| {
@@ -239,7 +252,7 @@ impl<const D: usize> Simulation<D> {
                     // d = x_j - x_i; the pair terms take r_ij = x_i - x_j
                     let pi = pairs.particle(i, pairs.vel[i]);
                     if let Some(o) = pairs.pair(&pi, &pj, &(-d), r2) {
-                        f -= o.a_i * p.mass[i];
+                        f[k] -= o.a_i * p.mass[i];
                     }
                 });
         }
