@@ -52,6 +52,7 @@ fn free_params(density: DensityMethod) -> SimParams<2> {
         domain: None,
         density_band: [0.5, 1.5],
         dt_floor: 1e-9,
+        skin: 0.1,
     }
 }
 

@@ -6,7 +6,7 @@ use super::{vecd, ProbeSpec, Scene, SceneError};
 use crate::io::csv::Table;
 use crate::sph::particles::Kind;
 use crate::sph::solver::{Plane, Simulation};
-use crate::tank::gauge::WallGauge;
+use crate::tank::gauge::{Reading, WallGauge};
 use nalgebra::SVector;
 
 /// A probe made ready to read.
@@ -76,6 +76,7 @@ fn height_probe<const D: usize>(
         z_top: top,
         dz: 0.25 * dx,
         mirrors,
+        reading: Reading::Highest,
     };
     Probe::Height(g, floor)
 }

@@ -6,6 +6,7 @@ pub mod kernel;
 pub mod limits;
 pub mod neighbours;
 pub mod options;
+pub mod pair_lists;
 pub mod particles;
 pub mod run;
 pub mod solver;

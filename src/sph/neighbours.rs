@@ -41,6 +41,10 @@ pub struct CellGrid<const D: usize> {
     keys: Vec<u32>,
     /// `perm[k]` = input index of the k-th particle in sorted order
     perm: Vec<u32>,
+    /// how far (m) any particle may have moved since the last build: queries widen the cells
+    /// they visit by this much (the distance test stays exact), so the grid stays valid for
+    /// positions that drifted after the sort (0 after every build)
+    slack: f64,
 }
 
 impl<const D: usize> CellGrid<D> {
@@ -63,6 +67,7 @@ impl<const D: usize> CellGrid<D> {
             cell_start: Vec::new(),
             keys: Vec::new(),
             perm: Vec::new(),
+            slack: 0.0,
         }
     }
 
@@ -94,10 +99,22 @@ impl<const D: usize> CellGrid<D> {
         self.slab_hint = Some(extent);
     }
 
+    /// Declare that no particle has moved more than `slack` m since the last build (see the
+    /// field); the next build resets it to 0.
+    pub fn set_slack(&mut self, slack: f64) {
+        self.slack = slack;
+    }
+
+    /// The current slack (m).
+    pub fn slack(&self) -> f64 {
+        self.slack
+    }
+
     /// Build the grid for `pos` and compute the permutation that sorts them by cell.
     /// After this call the caller must reorder its particle arrays with [`CellGrid::perm`] and
     /// then query with the reordered positions.
     pub fn build(&mut self, pos: &[SVector<f64, D>]) -> Result<(), GridTooLarge> {
+        self.slack = 0.0;
         let n = pos.len();
         let mut lo = [f64::INFINITY; D];
         let mut hi = [f64::NEG_INFINITY; D];
@@ -238,7 +255,7 @@ impl<const D: usize> CellGrid<D> {
         radius: f64,
         f: impl Fn(usize) -> bool,
     ) -> bool {
-        let reach = (radius * self.inv_cell).ceil() as i64;
+        let reach = ((radius + self.slack) * self.inv_cell).ceil() as i64;
         let mut lo = [0usize; D];
         let mut hi = [0usize; D];
         for a in 0..D {
@@ -288,7 +305,8 @@ impl<const D: usize> CellGrid<D> {
     }
 
     /// Visit the neighbours j > i of the sorted particle i (|x_i - x_j| < `radius`): each pair
-    /// once, from its lower index. Only the rows at or after i's own row are scanned.
+    /// once, from its lower index. Only the rows at or after i's own row are scanned, so this
+    /// needs the positions of the last build (slack 0).
     #[inline(always)]
     pub fn for_each_forward_neighbor<F: FnMut(usize, SVector<f64, D>, f64)>(
         &self,
@@ -309,8 +327,11 @@ impl<const D: usize> CellGrid<D> {
         after: Option<usize>,
         mut f: F,
     ) {
+        debug_assert!(after.is_none() || self.slack == 0.0);
         let r2max = radius * radius;
-        let reach = (radius * self.inv_cell).ceil() as i64;
+        // the cells that can hold a particle within `radius` now
+        let reach_r = radius + self.slack;
+        let reach = (reach_r * self.inv_cell).ceil() as i64;
         let mut lo = [0usize; D];
         let mut hi = [0usize; D];
         for a in 0..D {
@@ -358,8 +379,8 @@ impl<const D: usize> CellGrid<D> {
                     d2 += d * d;
                 }
             }
-            if !skip_row && d2 < r2max {
-                let rx = (r2max - d2).sqrt() * (1.0 + 1e-12);
+            if !skip_row && d2 < reach_r * reach_r {
+                let rx = (reach_r * reach_r - d2).sqrt() * (1.0 + 1e-12);
                 let x0 = ((x[ra] - rx - self.origin[ra]) * self.inv_cell).floor() as i64;
                 let x1 = ((x[ra] + rx - self.origin[ra]) * self.inv_cell).floor() as i64;
                 let x0 = x0.max(lo[ra] as i64) as usize;

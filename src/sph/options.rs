@@ -60,6 +60,11 @@ pub struct SolverOptions {
     pub density_band: [f64; 2],
     /// the run stops if dt falls below this fraction of the initial C h/c0; default 1e-3
     pub dt_floor_ratio: f64,
+    /// skin of the pair lists as a fraction of the kernel support: pairs within
+    /// support x (1 + skin) are listed, and the particles are re-sorted and the lists rebuilt
+    /// when a particle may have moved half the skin; 0 rebuilds every step; default 0.1.
+    /// Changes the rounding of the results only (the same pairs are computed)
+    pub neighbour_skin: f64,
     /// walls and baffles: fixed-particles (default), repulsive, reflective
     pub boundary: BoundaryMethod,
     /// fraction of normal velocity lost at a reflective wall; default 0.1
@@ -89,6 +94,7 @@ impl Default for SolverOptions {
             cfl: 0.2,
             density_band: [0.7, 1.3],
             dt_floor_ratio: 1e-3,
+            neighbour_skin: 0.1,
             boundary: BoundaryMethod::FixedParticles,
             wall_damping: 0.1,
             damping_rate: 0.0,
@@ -138,6 +144,7 @@ impl SolverOptions {
             domain,
             density_band: self.density_band,
             dt_floor: self.dt_floor_ratio * self.cfl * h / c0,
+            skin: self.neighbour_skin,
         }
     }
 }

@@ -259,6 +259,15 @@ fn validate_solver(s: &crate::sph::options::SolverOptions) -> Result<(), DesignE
         ));
     }
     positive("solver.dt_floor_ratio", s.dt_floor_ratio)?;
+    if !(0.0..=1.0).contains(&s.neighbour_skin) {
+        return Err(DesignError::key(
+            "solver.neighbour_skin",
+            format!(
+                "{} is not allowed: use a fraction of the kernel support in [0, 1]",
+                s.neighbour_skin
+            ),
+        ));
+    }
     if !(0.0..=1.0).contains(&s.wall_damping) {
         return Err(DesignError::key(
             "solver.wall_damping",

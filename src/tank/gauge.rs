@@ -2,19 +2,37 @@
 //! (a tank wall or a baffle face) extrapolated from two lines at fixed distances from it.
 //!
 //! The gauge samples the kernel-interpolated fluid fraction phi(z) = sum_j (m_j/rho_j) W(x - x_j)
-//! on a vertical line from the lid down to the floor every dx/4 and reports the highest height where
-//! phi crosses 0.5 (linear interpolation between samples). A single isolated particle has
-//! phi <= W(0) dx^D < 0.5 (0.32 in 2D, 0.18 in 3D with the cubic spline at h = 1.2 dx), so a
-//! splashing particle does not move the surface. The liquid is mirrored across the nearby wall
-//! and the floor, so the wall and floor do not truncate the kernel and phi is ~1 in the bulk.
+//! on a vertical line every dx/4 and reports where phi crosses 0.5 (linear interpolation between
+//! samples), read one of two ways ([`Reading`]): the highest crossing (scene probes), or the top
+//! of the liquid column standing on the floor (the tank's gauges: spray and detached drops above
+//! a dry gap of one kernel support do not count, as a wave probe's wetted wire or DualSPHysics's
+//! GaugeSWL, which takes the first crossing above the bottom, would not count them). A single
+//! isolated particle has phi <= W(0) dx^D < 0.5 (0.32 in 2D, 0.18 in 3D with the cubic spline at
+//! h = 1.2 dx), so a splashing particle does not move the surface. The liquid is mirrored across
+//! the nearby wall and the floor, so the wall and floor do not truncate the kernel and phi is ~1
+//! in the bulk.
 
 use crate::sph::solver::{Plane, Simulation};
 use nalgebra::SVector;
 
+/// Which crossing of phi = 0.5 on a gauge line is the free surface.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Reading {
+    /// the highest crossing between the bottom and the top of the line (a drop above the
+    /// liquid counts when it is dense enough to reach phi = 0.5)
+    Highest,
+    /// the top of the liquid column that stands on the bottom of the line: scanning up, the
+    /// first crossing below which the line is wet and above which it stays dry for at least
+    /// one kernel support (voids shorter than that inside the column, and a dry film under it
+    /// next to the floor, are bridged); the bottom of the line when it is dry for one support
+    /// there, the top of the line when it never dries
+    Column,
+}
+
 /// A vertical gauge line.
 #[derive(Clone, Debug)]
 pub struct WallGauge<const D: usize> {
-    /// a point of the line (its vertical coordinate is ignored)
+    /// a point of the line; its vertical coordinate is the bottom of the scan (m)
     pub base: SVector<f64, D>,
     /// top of the scan (m above the floor)
     pub z_top: f64,
@@ -22,11 +40,14 @@ pub struct WallGauge<const D: usize> {
     pub dz: f64,
     /// the wall and the floor, across which the liquid is mirrored
     pub mirrors: Vec<Plane<D>>,
+    /// which crossing is the surface
+    pub reading: Reading,
 }
 
 impl<const D: usize> WallGauge<D> {
     /// A gauge `offset` m inside the wall at x = `wall_x` (normal `into` = +1 or -1 pointing into
-    /// the liquid), at `y_mid` across the width in 3D, scanning a tank of height `height`.
+    /// the liquid), at `y_mid` across the width in 3D, scanning a tank of height `height` from
+    /// its floor (z = 0) for the liquid column standing on the floor ([`Reading::Column`]).
     pub fn near_wall(
         wall_x: f64,
         into: f64,
@@ -60,6 +81,7 @@ impl<const D: usize> WallGauge<D> {
                     normal: up,
                 },
             ],
+            reading: Reading::Column,
         }
     }
 
@@ -68,25 +90,59 @@ impl<const D: usize> WallGauge<D> {
         self.base[0]
     }
 
-    /// Free-surface height above the floor (m): the highest crossing of phi = 0.5; 0 when the
-    /// line is dry.
+    /// Free-surface height (m, in the frame's vertical coordinate) by the line's [`Reading`];
+    /// the bottom of the line when it is dry there.
     pub fn height(&self, sim: &Simulation<D>) -> f64 {
-        let n = (self.z_top / self.dz).ceil() as i64;
-        let mut prev_phi = 0.0;
-        for s in (0..=n).rev() {
-            let z = (s as f64 * self.dz).min(self.z_top);
+        let z0 = self.base[D - 1];
+        let phi_at = |z: f64| {
             let mut x = self.base;
             x[D - 1] = z;
-            let phi = sim.fluid_fraction(&x, &self.mirrors);
-            if phi >= 0.5 {
-                if s == n {
-                    return self.z_top;
+            sim.fluid_fraction(&x, &self.mirrors)
+        };
+        let n = ((self.z_top - z0) / self.dz).ceil().max(0.0) as i64;
+        let z_of = |s: i64| (z0 + s as f64 * self.dz).min(self.z_top);
+        match self.reading {
+            Reading::Highest => {
+                let mut prev_phi = 0.0;
+                for s in (0..=n).rev() {
+                    let z = z_of(s);
+                    let phi = phi_at(z);
+                    if phi >= 0.5 {
+                        if s == n {
+                            return self.z_top;
+                        }
+                        return z + self.dz * (phi - 0.5) / (phi - prev_phi);
+                    }
+                    prev_phi = phi;
                 }
-                return z + self.dz * (phi - 0.5) / (phi - prev_phi);
+                z0
             }
-            prev_phi = phi;
+            Reading::Column => {
+                let gap = sim.kernel.support();
+                // the floor counts as wet, so a dry film under the liquid thinner than the gap
+                // (fixed boundary particles hold re-wetting liquid about a dx off the floor)
+                // does not end the column
+                let mut prev_phi = phi_at(z0);
+                let mut surface: Option<f64> = (prev_phi < 0.5).then_some(z0);
+                // the last crossing from wet to dry, while the dry stretch above it is < gap
+                for s in 1..=n {
+                    let (z_prev, z) = (z_of(s - 1), z_of(s));
+                    let phi = phi_at(z);
+                    if prev_phi >= 0.5 && phi < 0.5 {
+                        surface = Some(z_prev + (z - z_prev) * (prev_phi - 0.5) / (prev_phi - phi));
+                    } else if prev_phi < 0.5 && phi >= 0.5 {
+                        surface = None; // a void shorter than the gap: the column goes on
+                    }
+                    if let Some(top) = surface {
+                        if z - top >= gap {
+                            return top;
+                        }
+                    }
+                    prev_phi = phi;
+                }
+                surface.unwrap_or(self.z_top)
+            }
         }
-        0.0
     }
 }
 
@@ -142,5 +198,78 @@ impl<const D: usize> FaceGauge<D> {
         let hn = self.near.height(sim);
         let hf = self.far.height(sim);
         (hn + (hn - hf) * self.lever).clamp(0.0, self.near.z_top)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sph::options::SolverOptions;
+    use crate::sph::particles::{group, Kind, Particles};
+    use crate::sph::solver::{BodyForce, Diffusion, Repulsion};
+
+    const DX: f64 = 0.005;
+
+    /// A 2D lattice column x in [0, 0.1], z from `z0` to 0.05 m without the rows in `holes`
+    /// (row indices), and a 3 x 3 blob at z = 0.08..0.095 m over x = 0.05 (spray).
+    fn column(z0: f64, holes: &[usize]) -> Simulation<2> {
+        let mut p = Particles::<2>::default();
+        let m = 1000.0 * DX * DX;
+        let rows = ((0.05 - z0) / DX).round() as usize;
+        for k in (0..rows).filter(|k| !holes.contains(k)) {
+            for i in 0..20 {
+                let x = SVector::<f64, 2>::new((i as f64 + 0.5) * DX, z0 + (k as f64 + 0.5) * DX);
+                p.push(x, SVector::zeros(), 1000.0, m, Kind::Fluid, group::FLUID);
+            }
+        }
+        for k in 0..3 {
+            for i in 0..3 {
+                let x = SVector::<f64, 2>::new(0.045 + i as f64 * DX, 0.08 + k as f64 * DX);
+                p.push(x, SVector::zeros(), 1000.0, m, Kind::Fluid, group::FLUID);
+            }
+        }
+        let body = BodyForce {
+            gravity: 9.81,
+            accel: 0.0,
+            duration: 0.0,
+            ramp: 0.0,
+        };
+        let rep = Repulsion {
+            r0: DX,
+            d: 1.0,
+            p1: 12,
+            p2: 4,
+        };
+        let prm = SolverOptions::default().params(Diffusion::Fourtakas, DX, 10.0, body, rep, None);
+        Simulation::new(prm, p).unwrap()
+    }
+
+    fn line(reading: Reading) -> WallGauge<2> {
+        let mut g = WallGauge::<2>::near_wall(0.0, 1.0, 0.05, 0.0, 0.14, DX);
+        g.mirrors.retain(|m| m.normal[1] != 0.0); // the floor only
+        g.reading = reading;
+        g
+    }
+
+    /// The column reading is the top of the liquid standing on the floor: spray above a dry
+    /// gap does not count (the highest crossing reads it), a void one dx thick inside the
+    /// column and a dry film one dx thick under it are bridged.
+    #[test]
+    fn column_reading_ignores_spray_and_bridges_short_voids() {
+        let sim = column(0.0, &[]);
+        let top = line(Reading::Column).height(&sim);
+        assert!((top - 0.05).abs() < 0.1 * DX, "column top {top}");
+        let spray = line(Reading::Highest).height(&sim);
+        assert!(spray > 0.09, "the highest crossing reads the blob: {spray}");
+        let void = line(Reading::Column).height(&column(0.0, &[4]));
+        assert!((void - 0.05).abs() < 0.1 * DX, "column with a void {void}");
+        let lifted = line(Reading::Column).height(&column(DX, &[]));
+        assert!(
+            (lifted - 0.05).abs() < 0.1 * DX,
+            "column over a dry film {lifted}"
+        );
+        // a dry stretch of more than one support at the floor: the line is dry
+        let high = line(Reading::Column).height(&column(0.035, &[]));
+        assert_eq!(high, 0.0);
     }
 }

@@ -136,6 +136,7 @@ impl<const D: usize> Simulation<D> {
                 + self.cell_has_fluid.capacity())
             + (p.id.capacity() + self.scratch_u32.capacity()) * 4
             + self.grid.heap_bytes()
+            + self.lists.heap_bytes()
     }
 
     /// Mean number of neighbours (within the kernel support, self excluded, all kinds) of the

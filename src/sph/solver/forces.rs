@@ -5,6 +5,7 @@ use super::pair::PairTerms;
 use super::{DensityMethod, Diffusion, Plane, Simulation};
 use crate::sph::kernel::{KernelKind, Shape};
 use crate::sph::neighbours::CellGrid;
+use crate::sph::pair_lists::PairLists;
 use crate::sph::particles::Kind;
 use nalgebra::SVector;
 use rayon::prelude::*;
@@ -55,11 +56,11 @@ fn neighbours_and_images<const D: usize>(
 /// What the slab tasks of the force loop share.
 struct SlabContext<'a, 'b, S: Shape, const D: usize> {
     pairs: &'a PairTerms<'b, S, D>,
-    grid: &'a CellGrid<D>,
+    lists: &'a PairLists,
     pos: &'a [SVector<f64, D>],
     sym: &'a [Plane<D>],
-    cell_has_fluid: &'a [bool],
-    support: f64,
+    /// squared kernel support (m^2)
+    support2: f64,
 }
 
 impl<S: Shape, const D: usize> SlabContext<'_, '_, S, D> {
@@ -79,7 +80,7 @@ impl<S: Shape, const D: usize> SlabContext<'_, '_, S, D> {
             return;
         }
         let mid = (t0 + t1) / 2;
-        let split = self.grid.slab_start(phase + 2 * mid, self.support) - base;
+        let split = self.lists.slabs[phase + 2 * mid].first - base;
         let (acc_l, acc_r) = acc.split_at_mut(split);
         let (drho_l, drho_r) = drho.split_at_mut(split);
         rayon::join(
@@ -88,29 +89,34 @@ impl<S: Shape, const D: usize> SlabContext<'_, '_, S, D> {
         );
     }
 
-    /// The particles of slab `s`: their forward pairs (added to both sides; the partners lie in
-    /// slab s or s + 1, inside `acc`/`drho`, which start at particle `base`) and their symmetry
-    /// images (added to themselves).
+    /// The particles of slab `s`: their listed forward pairs closer than the support (added to
+    /// both sides; the partners lie in slab s or s + 1, inside `acc`/`drho`, which start at
+    /// particle `base`) and their symmetry images (added to themselves).
     fn slab(&self, s: usize, acc: &mut [SVector<f64, D>], drho: &mut [f64], base: usize) {
         let pairs = self.pairs;
-        let grid = self.grid;
-        let support = self.support;
-        let lo = grid.slab_start(s, support);
-        let hi = grid.slab_start(s + 1, support);
-        for i in lo..hi {
-            let kind_i = pairs.kind[i];
-            let xi = self.pos[i];
-            if kind_i != Kind::Fluid
-                && !grid.any_cell_near(&xi, support, |c| self.cell_has_fluid[c])
-            {
-                // no fluid within the support (images of fluid are fluid near the plane, so
-                // they are near too): a wall or repulsive particle does nothing
+        let list = &self.lists.slabs[s];
+        let support2 = self.support2;
+        for k in 0..list.start.len() - 1 {
+            let i = list.first + k;
+            let (p0, p1) = (list.start[k] as usize, list.start[k + 1] as usize);
+            let (m0, m1) = (
+                list.image_start[k] as usize,
+                list.image_start[k + 1] as usize,
+            );
+            if p0 == p1 && m0 == m1 {
                 continue;
             }
+            let xi = self.pos[i];
             let me = pairs.particle(i, pairs.vel[i]);
             let mut a = SVector::<f64, D>::zeros();
             let mut d = 0.0;
-            grid.for_each_forward_neighbor(self.pos, i, support, |j, rij, r2| {
+            for &j in &list.partners[p0..p1] {
+                let j = j as usize;
+                let rij = xi - self.pos[j];
+                let r2 = rij.norm_squared();
+                if r2 >= support2 {
+                    continue;
+                }
                 let other = pairs.particle(j, pairs.vel[j]);
                 if let Some(o) = pairs.pair(&me, &other, &rij, r2) {
                     a += o.a_i;
@@ -118,20 +124,19 @@ impl<S: Shape, const D: usize> SlabContext<'_, '_, S, D> {
                     acc[j - base] += o.a_j;
                     drho[j - base] += o.d_j;
                 }
-            });
-            for plane in self.sym {
-                if plane.distance(&xi) >= support {
+            }
+            for &(j, plane) in &list.images[m0..m1] {
+                let (j, plane) = (j as usize, &self.sym[plane as usize]);
+                let rij = plane.mirror_vector(&(plane.mirror_point(&xi) - self.pos[j]));
+                let r2 = rij.norm_squared();
+                if r2 >= support2 {
                     continue;
                 }
-                let xm = plane.mirror_point(&xi);
-                grid.for_each_neighbor(self.pos, &xm, support, |j, dm, r2| {
-                    let rij = plane.mirror_vector(&dm);
-                    let other = pairs.particle(j, plane.mirror_vector(&pairs.vel[j]));
-                    if let Some(o) = pairs.pair(&me, &other, &rij, r2) {
-                        a += o.a_i;
-                        d += o.d_i;
-                    }
-                });
+                let other = pairs.particle(j, plane.mirror_vector(&pairs.vel[j]));
+                if let Some(o) = pairs.pair(&me, &other, &rij, r2) {
+                    a += o.a_i;
+                    d += o.d_i;
+                }
             }
             acc[i - base] += a;
             drho[i - base] += d;
@@ -318,11 +323,10 @@ impl<const D: usize> Simulation<D> {
         let pairs = self.pair_terms::<S>();
         let ctx = SlabContext {
             pairs: &pairs,
-            grid: &self.grid,
+            lists: &self.lists,
             pos: &p.pos,
             sym: &prm.symmetry,
-            cell_has_fluid: &self.cell_has_fluid,
-            support,
+            support2: support * support,
         };
         let acc = &mut acc_v;
         let drho = &mut drho_v;
@@ -333,14 +337,14 @@ impl<const D: usize> Simulation<D> {
                 *a = SVector::zeros();
                 *d = 0.0;
             });
-        let n_slabs = ctx.grid.slab_count(support);
+        let n_slabs = ctx.lists.slabs.len();
         for phase in 0..2 {
             // task t handles slab phase + 2t and writes to it and the next one
             let tasks = n_slabs.saturating_sub(phase).div_ceil(2);
             if tasks == 0 {
                 continue;
             }
-            let first = ctx.grid.slab_start(phase, support);
+            let first = ctx.lists.slabs[phase].first;
             ctx.run_tasks(
                 phase,
                 0,

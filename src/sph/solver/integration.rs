@@ -23,14 +23,15 @@ impl<const D: usize> Simulation<D> {
             let bodies = &self.params.bodies;
             let group = &p.group;
             let t = self.time;
-            p.pos
+            let moved = p
+                .pos
                 .par_iter_mut()
                 .zip(p.vel.par_iter_mut())
                 .zip(p.rho.par_iter_mut())
                 .zip(p.kind.par_iter())
                 .enumerate()
                 .with_min_len(512)
-                .for_each(|(i, (((x, v), rho), kind))| match kind {
+                .map(|(i, (((x, v), rho), kind))| match kind {
                     Kind::Fluid => {
                         *v += acc[i] * (0.5 * dt);
                         *x += *v * dt;
@@ -57,6 +58,8 @@ impl<const D: usize> Simulation<D> {
                                 }
                             }
                         }
+                        // a reflection only shortens the way: the particle moved <= |v| dt
+                        v.norm() * dt
                     }
                     Kind::Fixed => {
                         if rate {
@@ -68,15 +71,25 @@ impl<const D: usize> Simulation<D> {
                             let dxb = b.displacement(t, t + dt);
                             *x += dxb;
                             *v = dxb / dt;
+                            dxb.norm()
+                        } else {
+                            0.0
                         }
                     }
-                    Kind::Repulsive => {}
-                });
+                    Kind::Repulsive => 0.0,
+                })
+                .reduce(|| 0.0, f64::max);
+            self.moved += moved;
         }
         self.time += dt;
         self.steps += 1;
         let t1 = std::time::Instant::now();
-        self.sort()?;
+        if 2.0 * self.moved >= self.skin() {
+            // a particle may have moved half the skin: the lists could miss a pair
+            self.sort()?;
+        } else {
+            self.grid.set_slack(self.moved);
+        }
         let t2 = std::time::Instant::now();
         self.predict(dt);
         if !rate {

@@ -23,6 +23,7 @@ pub use params::{
 
 use crate::sph::kernel::Kernel;
 use crate::sph::neighbours::CellGrid;
+use crate::sph::pair_lists::PairLists;
 use crate::sph::particles::{apply_perm, Kind, Particles};
 use nalgebra::SVector;
 use serde::Serialize;
@@ -73,8 +74,13 @@ pub struct Simulation<const D: usize> {
     pub kernel: Kernel<D>,
     /// the particles (sorted by cell after every step)
     pub particles: Particles<D>,
-    /// the neighbour grid, valid for the current positions
+    /// the neighbour grid of the last sort, valid for the current positions (its slack is how
+    /// far a particle may have moved since)
     pub grid: CellGrid<D>,
+    /// the pair lists of the last sort
+    pub lists: PairLists,
+    /// how far (m) any particle may have moved since the last sort
+    moved: f64,
     /// simulated time (s)
     pub time: f64,
     /// steps taken
@@ -112,9 +118,12 @@ impl<const D: usize> Simulation<D> {
         let kernel = Kernel::<D>::new(params.kernel, params.h);
         let n = particles.len();
         let mut sim = Simulation {
-            // cells of one support: with half-size cells the row-trimmed query scans fewer
-            // candidates, but on the 3D tank it was not faster (bench tank-3d, 2 cores)
-            grid: CellGrid::new(kernel.support()),
+            // cells of one list radius (support + skin): with half-size cells the row-trimmed
+            // query scans fewer candidates, but on the 3D tank it was not faster (bench tank-3d,
+            // 2 cores)
+            grid: CellGrid::new(kernel.support() * (1.0 + params.skin)),
+            lists: PairLists::default(),
+            moved: 0.0,
             kernel,
             particles,
             time: 0.0,
@@ -188,6 +197,7 @@ impl<const D: usize> Simulation<D> {
                 ),
             });
         }
+        let radius = self.list_radius();
         let perm = self.grid.perm();
         let p = &mut self.particles;
         apply_perm(&mut p.pos, perm, &mut self.scratch_v);
@@ -205,7 +215,26 @@ impl<const D: usize> Simulation<D> {
         for c in 0..ncell {
             self.cell_has_fluid[c] = p.kind[self.grid.cell_range(c)].contains(&Kind::Fluid);
         }
+        self.lists.build(
+            &self.grid,
+            &p.pos,
+            &p.kind,
+            &self.cell_has_fluid,
+            &self.params.symmetry,
+            radius,
+        );
+        self.moved = 0.0;
         Ok(())
+    }
+
+    /// The skin of the pair lists (m).
+    pub fn skin(&self) -> f64 {
+        self.params.skin * self.kernel.support()
+    }
+
+    /// The radius of the pair lists: kernel support + skin (m).
+    pub fn list_radius(&self) -> f64 {
+        self.kernel.support() + self.skin()
     }
 }
 
@@ -303,6 +332,7 @@ mod tests {
             domain: None,
             density_band: [0.5, 1.5],
             dt_floor: 1e-12,
+            skin: 0.1,
         };
         Simulation::new(prm, p).unwrap()
     }
@@ -409,6 +439,59 @@ mod tests {
                 sim.drho[i]
             );
         }
+    }
+
+    /// Between two sorts the pair lists hold every pair closer than the support: with every
+    /// fluid particle moved by up to just under half the skin (a wide skin, so across cells)
+    /// after the lists were built, the loop over the lists and the slack-widened grid still
+    /// equal the textbook sums, and the step's rebuild test keeps the lists.
+    #[test]
+    fn pair_lists_hold_every_pair_until_the_next_sort() {
+        let mut sim = cloud();
+        sim.params.skin = 0.8;
+        sim.sort().unwrap();
+        let half_skin = 0.5 * sim.skin();
+        let mut state = 12345u64;
+        let mut rnd = move || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((state >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+        };
+        let mut moved = 0.0f64;
+        for i in 0..sim.particles.len() {
+            if sim.particles.kind[i] == Kind::Fluid {
+                let d = SVector::<f64, 3>::new(rnd(), rnd(), rnd()).normalize()
+                    * (0.99 * half_skin * rnd().abs());
+                sim.particles.pos[i] += d;
+                sim.particles.pos[i][0] = sim.particles.pos[i][0].abs();
+                moved = moved.max(d.norm());
+            }
+        }
+        assert!(moved > 0.9 * half_skin && moved > sim.params.dx, "{moved}");
+        sim.moved = moved;
+        sim.grid.set_slack(moved);
+        sim.predict(0.0);
+        sim.compute_forces();
+        let p = &sim.particles;
+        let reference: Vec<_> = (0..p.len()).map(|i| textbook_sums(&sim, i)).collect();
+        let scale_a = reference.iter().map(|r| r.0.norm()).fold(0.0, f64::max);
+        let scale_d = reference.iter().map(|r| r.1.abs()).fold(0.0, f64::max);
+        for (i, (a, d)) in reference.iter().enumerate() {
+            assert!((sim.acc[i] - a).norm() <= 1e-10 * scale_a, "particle {i}");
+            assert!((sim.drho[i] - d).abs() <= 1e-10 * scale_d, "particle {i}");
+        }
+        // the summation density through the slack-widened grid sees the same neighbours
+        let n_grid: usize = (0..p.len())
+            .map(|i| {
+                let mut n = 0;
+                sim.grid
+                    .for_each_neighbor(&p.pos, &p.pos[i], sim.kernel.support(), |_, _, _| n += 1);
+                n
+            })
+            .sum();
+        let n_brute = crate::sph::neighbours::brute_force_pairs(&p.pos, sim.kernel.support()).len();
+        assert_eq!(n_grid, 2 * n_brute + p.len());
     }
 
     /// `fluid_force` is the rate of change of the liquid's momentum: over leapfrog steps the

@@ -226,6 +226,9 @@ pub struct SimParams<const D: usize> {
     pub density_band: [f64; 2],
     /// the run stops when dt falls below this (s)
     pub dt_floor: f64,
+    /// skin of the pair lists as a fraction of the kernel support (0: the particles are sorted
+    /// and the lists rebuilt every step; see [`crate::sph::pair_lists`])
+    pub skin: f64,
 }
 
 /// A diagnosed instability: what went wrong, where and when.
