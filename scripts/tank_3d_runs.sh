@@ -4,7 +4,7 @@
 # Usage: scripts/tank_3d_runs.sh [DX ...]; then python3 scripts/tank_3d_report.py
 set -euo pipefail
 cd "$(dirname "$0")/.."
-bin=target/release/sloshing-opt
+bin=${SLOSHING_OPT:-target/release/sloshing-opt}
 for dx in "${@:-0.005}"; do
   mm=$(python3 -c "print(f'{float(\"$dx\") * 1000:g}mm')")
   for d in rajagounder-no-baffle rajagounder-two-baffles seed-three-perforated; do

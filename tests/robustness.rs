@@ -378,6 +378,10 @@ fn damaged_evaluations_are_handled_on_resume() {
     std::fs::write(&csv, torn).unwrap();
     let o = resume();
     assert!(o.status.success(), "{}", stderr(&o));
+    let wall = lines[0]
+        .split(',')
+        .position(|c| c == "wall_seconds")
+        .unwrap();
     let strip = |t: &str| -> Vec<String> {
         // wall seconds differ between runs
         t.lines()
@@ -385,7 +389,7 @@ fn damaged_evaluations_are_handled_on_resume() {
                 let f: Vec<&str> = l.split(',').collect();
                 f.iter()
                     .enumerate()
-                    .filter(|(i, _)| *i != 25)
+                    .filter(|(i, _)| *i != wall)
                     .map(|(_, x)| *x)
                     .collect::<Vec<_>>()
                     .join(",")

@@ -66,6 +66,52 @@ fn rows(csv: &Path) -> Vec<Vec<String>> {
     sloshing_opt::io::csv::Table::read(csv).unwrap().rows
 }
 
+/// The index of column `name` of evaluations.csv.
+fn col(name: &str) -> usize {
+    COLUMNS.iter().position(|c| *c == name).unwrap()
+}
+
+/// The columns of evaluations.csv, in order (checked against a written file by
+/// `killed_search_resumes_without_duplicates`).
+const COLUMNS: [&str; 36] = [
+    "index",
+    "role",
+    "design",
+    "count",
+    "height_fraction",
+    "thickness",
+    "spacing",
+    "mount",
+    "holes",
+    "hole_rows",
+    "hole_length",
+    "hole_height",
+    "hole_centre_height",
+    "realised_count",
+    "realised_height",
+    "realised_bottom",
+    "realised_thickness",
+    "realised_hole_rows",
+    "realised_hole_length",
+    "realised_hole_height",
+    "realised_hole_centre_height",
+    "baffle_volume_m3",
+    "peak_h_over_l",
+    "peak_tau",
+    "rest_h_over_l",
+    "integrated_sloshing",
+    "peak_surface_over_l",
+    "peak_sloshing_force",
+    "objective",
+    "status",
+    "message",
+    "dx",
+    "dim",
+    "wall_seconds",
+    "key",
+    "geometry",
+];
+
 /// Acceptance 3: kill -9 after the first finished candidate, resume, and compare with an
 /// uninterrupted run: no duplicate, the budget respected, the same rows.
 #[test]
@@ -128,14 +174,22 @@ fn killed_search_resumes_without_duplicates() {
     let after = rows(&csv);
     // every row written before the kill is still there, unchanged
     for (a, b) in before.iter().zip(&after) {
-        assert_eq!(a[..22], b[..22], "a finished row changed on resume");
+        let status = col("status");
+        assert_eq!(
+            a[..=status],
+            b[..=status],
+            "a finished row changed on resume"
+        );
     }
     // no duplicate evaluation (same role class and geometry key)
+    let header = sloshing_opt::io::csv::Table::read(&csv).unwrap().header;
+    assert_eq!(header, COLUMNS.map(String::from).to_vec());
     assert!(
-        after.iter().all(|r| r.len() == 28),
-        "every row has the 28 columns"
+        after.iter().all(|r| r.len() == COLUMNS.len()),
+        "every row has the {} columns",
+        COLUMNS.len()
     );
-    let key = |r: &Vec<String>| (r[1] == "verification", r[26].clone());
+    let key = |r: &Vec<String>| (r[1] == "verification", r[col("key")].clone());
     let mut keys: Vec<_> = after.iter().map(key).collect();
     keys.sort();
     let n = keys.len();
@@ -143,7 +197,7 @@ fn killed_search_resumes_without_duplicates() {
     assert_eq!(keys.len(), n, "duplicate evaluations after resume");
     let ran = after
         .iter()
-        .filter(|r| r[1] == "candidate" && r[21] != "refused")
+        .filter(|r| r[1] == "candidate" && r[col("status")] != "refused")
         .count();
     assert!(ran <= 4, "budget 4 exceeded: {ran} candidate runs");
     // the same final result as an uninterrupted run
@@ -160,8 +214,10 @@ fn killed_search_resumes_without_duplicates() {
     let fresh = rows(&full.join("evaluations.csv"));
     assert_eq!(fresh.len(), after.len());
     for (a, b) in fresh.iter().zip(&after) {
-        // all but wall_seconds (column 25)
-        assert_eq!(a[..25], b[..25]);
+        // all but wall_seconds
+        let w = col("wall_seconds");
+        assert_eq!(a[..w], b[..w]);
+        assert_eq!(a[w + 1..], b[w + 1..]);
     }
     for f in [
         "pareto.csv",
@@ -238,7 +294,7 @@ fn nelder_mead_search_spends_its_budget() {
     let rows = rows(&out.join("evaluations.csv"));
     let ran: Vec<_> = rows
         .iter()
-        .filter(|r| r[1] == "candidate" && r[21] == "ok")
+        .filter(|r| r[1] == "candidate" && r[col("status")] == "ok")
         .collect();
     assert_eq!(ran.len(), 4, "budget 4");
     // both integer values of the count range were explored

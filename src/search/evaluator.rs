@@ -1,10 +1,12 @@
 //! The evaluator: candidate designs from variables, the cache keyed by the realised geometry,
 //! the budget, one row per evaluation written at once, progress.
 
-use super::file::{Res, SearchFile, Space};
+use super::file::{PeakAt, Res, SearchFile};
 use super::rows::{write_rows, Row, Vars};
+use crate::io::input::DesignError;
 use crate::sph::run::Progress;
 use crate::tank::design::Design;
+use crate::tank::design::Mount;
 use crate::tank::eval::{run_design, EvalError, RunOptions, RunOutput};
 use crate::tank::generator::{realised, Realised};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -14,17 +16,21 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 /// Build the candidate design of `vars` from the base design at a resolution.
-pub fn candidate_design(base: &Design, space: &Space, vars: &Vars, res: Res, name: &str) -> Design {
+pub fn candidate_design(base: &Design, vars: &Vars, res: Res, name: &str) -> Design {
     let mut d = base.clone();
     d.name = name.into();
     d.resolution.dx = res.dx;
     d.resolution.dim = res.dim;
+    let holes = if vars.count > 0 { vars.holes } else { 0 };
     d.baffles = crate::tank::design::Baffles {
         count: vars.count,
         positions: Vec::new(),
+        spacing: vars.spacing,
+        mount: vars.mount,
         height: vars.height * base.tank.height,
-        thickness: space.thickness,
-        holes: if vars.count > 0 { vars.holes } else { 0 },
+        thickness: vars.thickness,
+        holes,
+        hole_rows: if holes > 0 { vars.hole_rows.max(1) } else { 1 },
         hole_length: vars.hole_length,
         hole_height: vars.hole_height,
         hole_centre_height: vars.hole_centre_height,
@@ -37,22 +43,123 @@ pub(super) fn vars_of(d: &Design) -> Vars {
     Vars {
         count: b.count,
         height: b.height / d.tank.height,
+        thickness: b.thickness,
+        spacing: b.spacing,
+        mount: b.mount,
         holes: b.holes,
+        hole_rows: b.hole_rows,
         hole_length: b.hole_length,
         hole_height: b.hole_height,
         hole_centre_height: b.hole_centre_height,
     }
 }
 
+/// The nearest buildable design to `d` (the generator refused it, or it exceeds the volume cap
+/// `cap`), with what was changed, step by step: a baffle thinner than two particle layers is
+/// thickened to two; holes that cannot be resolved or placed lose their top row, then all holes;
+/// baffles that touch a wall or each other are removed one at a time (the rest re-spaced); a
+/// plate below one row is raised to one, a hanging plate that leaves no gap is shortened to
+/// leave one; a design over the volume cap is lowered to the cap (then loses a baffle if it
+/// still exceeds it). `Err` with the generator's message when no step applies.
+pub fn repair(d: &Design, cap: Option<f64>) -> Result<(Design, Vec<String>), DesignError> {
+    let mut d = d.clone();
+    let mut notes = Vec::new();
+    let dx = d.resolution.dx;
+    for _ in 0..24 {
+        let result = realised(&d);
+        let tank_height = d.tank.height;
+        let b = &mut d.baffles;
+        match result {
+            Ok(g) => {
+                let Some(c) = cap.filter(|&c| g.baffle_volume_m3 > c) else {
+                    return Ok((d, notes));
+                };
+                let lowered = b.height * c / g.baffle_volume_m3 * 0.98;
+                if b.count > 0 && lowered >= 2.0 * dx {
+                    notes.push(format!(
+                        "height {:.4} -> {lowered:.4} m for the volume cap",
+                        b.height
+                    ));
+                    b.height = lowered;
+                } else {
+                    notes.push(format!(
+                        "count {} -> {} for the volume cap",
+                        b.count,
+                        b.count.saturating_sub(1)
+                    ));
+                    b.count = b.count.saturating_sub(1);
+                }
+            }
+            Err(e) => match e.key.as_str() {
+                "baffles.thickness" if b.thickness < 2.0 * dx => {
+                    notes.push(format!(
+                        "thickness {:.4} -> {:.4} m (two layers)",
+                        b.thickness,
+                        2.0 * dx
+                    ));
+                    b.thickness = 2.0 * dx;
+                }
+                "baffles.hole_height"
+                | "baffles.hole_length"
+                | "baffles.holes"
+                | "baffles.hole_centre_height"
+                | "baffles.hole_rows"
+                    if b.holes > 0 =>
+                {
+                    if b.hole_rows > 1 {
+                        notes.push(format!(
+                            "hole rows {} -> {} ({})",
+                            b.hole_rows,
+                            b.hole_rows - 1,
+                            e.key
+                        ));
+                        b.hole_rows -= 1;
+                    } else {
+                        notes.push(format!("holes removed ({})", e.key));
+                        b.holes = 0;
+                        b.hole_rows = 1;
+                    }
+                }
+                "baffles.count" | "baffles.spacing" if b.count > 0 => {
+                    notes.push(format!("count {} -> {} ({})", b.count, b.count - 1, e.key));
+                    b.count -= 1;
+                }
+                "baffles.height" if b.count > 0 => {
+                    let h = tank_height;
+                    let nh = match b.mount {
+                        Mount::Floor => b.height.max(dx),
+                        Mount::Lid if b.height > h - 1.5 * dx => h - 2.0 * dx,
+                        Mount::Lid => b.height.max(dx),
+                    };
+                    if (nh - b.height).abs() < 1e-12 {
+                        return Err(e);
+                    }
+                    notes.push(format!(
+                        "height {:.4} -> {nh:.4} m ({})",
+                        b.height, e.message
+                    ));
+                    b.height = nh;
+                }
+                _ => return Err(e),
+            },
+        }
+    }
+    Err(DesignError::key(
+        "baffles",
+        "no buildable design found near the proposal".to_string(),
+    ))
+}
+
 fn geometry_key(d: &Design, g: &Realised) -> String {
     // the realised geometry fixes the particles; the rest of the design is shared by a search
     format!(
-        "{}d dx={} n={} x={:?} h={} t={} holes={} hl={} hh={} hc={}",
+        "{}d dx={} n={} x={:?} h={} z0={} t={} holes={} rows={} hl={} hh={} hc={}",
         d.resolution.dim,
         d.resolution.dx,
         g.baffle_x.len(),
         g.baffle_x,
         g.baffle_height,
+        g.baffle_bottom,
         g.baffle_thickness,
         // in 2D the holes are one slot: its realised height and centre fix the particles
         if g.dim == 3 {
@@ -60,10 +167,49 @@ fn geometry_key(d: &Design, g: &Realised) -> String {
         } else {
             usize::from(g.hole_height > 0.0)
         },
+        g.hole_rows,
         g.hole_length,
         g.hole_height,
         g.hole_centre_height
     )
+}
+
+/// The figures of a run that enter the objective: the peak rise above rest (at the right wall
+/// or anywhere, as `objective.peak_at` says), the integrated sloshing and the peak sloshing
+/// force.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Figures {
+    /// peak H/L above rest (-)
+    pub peak: f64,
+    /// integrated sloshing (-)
+    pub sloshing: f64,
+    /// peak sloshing force (N)
+    pub force: f64,
+}
+
+impl Figures {
+    /// The figures of a row.
+    pub fn of(r: &Row, peak_at: PeakAt) -> Figures {
+        let peak = match peak_at {
+            PeakAt::RightWall => r.peak_h_over_l,
+            PeakAt::Anywhere => r.peak_surface_over_l.max(r.peak_h_over_l),
+        };
+        Figures {
+            peak: peak - r.rest_h_over_l,
+            sloshing: r.integrated_sloshing,
+            force: r.peak_sloshing_force,
+        }
+    }
+
+    /// As a reference: every figure kept away from zero.
+    pub fn reference(r: &Row, peak_at: PeakAt) -> Figures {
+        let f = Figures::of(r, peak_at);
+        Figures {
+            peak: f.peak.max(1e-12),
+            sloshing: f.sloshing.max(1e-12),
+            force: f.force.max(1e-12),
+        }
+    }
 }
 
 /// The evaluator: cache, rows, files, progress.
@@ -75,7 +221,8 @@ pub struct Evaluator<'a> {
     pub(super) cache: HashMap<String, usize>,
     /// candidate simulations run or reused from a previous session, per the budget
     pub candidates_done: usize,
-    pub(super) reference: Option<(f64, f64)>,
+    /// the figures of the no-baffle tank of the current stage, which normalise the objective
+    pub(super) reference: Option<Figures>,
     pub(super) bar: Option<ProgressBar>,
     pub(super) quiet: bool,
     pub(super) started: Instant,
@@ -86,6 +233,8 @@ pub struct Evaluator<'a> {
     /// candidate simulations allowed so far (the Nelder-Mead enumeration gives each integer
     /// combination its share)
     pub(super) limit: usize,
+    /// a note for the row of the next evaluation (what the repair of a proposal changed)
+    pub(super) note: Option<String>,
 }
 
 impl<'a> Evaluator<'a> {
@@ -127,16 +276,30 @@ impl<'a> Evaluator<'a> {
             ran_session: 0,
             counted: Default::default(),
             limit: search.budget,
+            note: None,
         }
     }
 
-    pub(super) fn objective(&self, peak: f64, rest: f64, sloshing: f64, volume: f64) -> f64 {
+    /// The objective of a row's figures against the current reference (the no-baffle tank of
+    /// the same stage).
+    pub(super) fn objective(&self, r: &Row) -> f64 {
         let o = &self.search.objective;
-        let (p0, s0) = self.reference.unwrap_or((1.0, 1.0));
-        let v1 = self.search.space.thickness * self.base.tank.height * self.base.tank.width;
-        o.peak_weight * (peak - rest) / p0
-            + o.sloshing_weight * sloshing / s0
-            + o.volume_weight * volume / v1
+        let f0 = self.reference.unwrap_or(Figures {
+            peak: 1.0,
+            sloshing: 1.0,
+            force: 1.0,
+        });
+        let f = Figures::of(r, o.peak_at);
+        // one solid full-height baffle of the thickest allowed plate
+        let v1 =
+            self.search.space.thickness.bounds().1 * self.base.tank.height * self.base.tank.width;
+        let mut j = o.peak_weight * f.peak / f0.peak
+            + o.sloshing_weight * f.sloshing / f0.sloshing
+            + o.volume_weight * r.baffle_volume_m3 / v1;
+        if o.force_weight > 0.0 {
+            j += o.force_weight * f.force / f0.force;
+        }
+        j
     }
 
     /// Recompute the objective of the ok rows selected by `pick` with the current reference.
@@ -144,12 +307,7 @@ impl<'a> Evaluator<'a> {
         for i in 0..self.rows.len() {
             let r = &self.rows[i];
             if r.status == "ok" && pick(r) {
-                let o = self.objective(
-                    r.peak_h_over_l,
-                    r.rest_h_over_l,
-                    r.integrated_sloshing,
-                    r.baffle_volume_m3,
-                );
+                let o = self.objective(r);
                 self.rows[i].objective = o;
             }
         }
@@ -158,6 +316,19 @@ impl<'a> Evaluator<'a> {
     pub(super) fn write_csv(&self) -> Result<(), String> {
         let p = self.out_dir.join("evaluations.csv");
         write_rows(&p, &self.rows, 0..self.rows.len())
+    }
+
+    /// Whether `design` in `role`'s class already has a row (a run that would be reused).
+    pub(super) fn is_cached(&self, design: &Design, role: &str) -> bool {
+        let class = if role == "verification" {
+            "verification"
+        } else {
+            "screening"
+        };
+        realised(design).is_ok_and(|g| {
+            self.cache
+                .contains_key(&format!("{class}|{}", geometry_key(design, &g)))
+        })
     }
 
     /// Evaluate one design (role: reference, candidate or verification); returns the row index.
@@ -169,6 +340,7 @@ impl<'a> Evaluator<'a> {
         capture: bool,
     ) -> Result<(usize, Option<RunOutput>), EvalStop> {
         self.calls += 1;
+        let note = self.note.take();
         let vars = vars_of(&design);
         let class = if role == "verification" {
             "verification"
@@ -217,6 +389,8 @@ impl<'a> Evaluator<'a> {
             peak_tau: f64::NAN,
             rest_h_over_l: f64::NAN,
             integrated_sloshing: f64::NAN,
+            peak_surface_over_l: f64::NAN,
+            peak_sloshing_force: f64::NAN,
             objective: self.search.objective.penalty,
             status: "refused".into(),
             message: String::new(),
@@ -251,6 +425,13 @@ impl<'a> Evaluator<'a> {
                 }
                 output = self.measure(&design, capture, &mut row)?;
             }
+        }
+        if let Some(n) = note {
+            row.message = if row.message.is_empty() {
+                n
+            } else {
+                format!("{n}; {}", row.message)
+            };
         }
         if let Some(i) = cached {
             // re-run to capture the peak snapshot or to restore a deleted time series: the
@@ -292,18 +473,15 @@ impl<'a> Evaluator<'a> {
         row.peak_tau = m.peak_tau;
         row.rest_h_over_l = m.rest_h_over_l;
         row.integrated_sloshing = m.integrated_sloshing;
+        row.peak_surface_over_l = m.peak_surface_over_l;
+        row.peak_sloshing_force = m.peak_sloshing_force;
         row.wall_seconds = m.wall_seconds;
         if let Some(f) = &m.failure {
             row.status = "failed".into();
             row.message = f.clone();
         } else {
             row.status = "ok".into();
-            row.objective = self.objective(
-                m.peak_h_over_l,
-                m.rest_h_over_l,
-                m.integrated_sloshing,
-                m.baffle_volume_m3,
-            );
+            row.objective = self.objective(row);
         }
         Ok(Some(out))
     }
@@ -402,4 +580,47 @@ impl Row {
 pub(super) enum EvalStop {
     Budget,
     Error(String),
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn design(baffles: &str) -> Design {
+        let text = format!(
+            "[tank]\nlength = 0.37\nheight = 0.14\nwidth = 0.30\nfill = 0.25\n[excitation]\nacceleration = 1.6\nduration = 1.0\nend_time = 1.0\n[resolution]\ndx = 0.005\ndim = 2\n[baffles]\n{baffles}"
+        );
+        Design::from_toml(&text, "t.toml").unwrap()
+    }
+
+    /// Each kind of refusal is moved to a buildable design, saying what changed; a buildable
+    /// design is left alone.
+    #[test]
+    fn repair_moves_a_proposal_to_the_nearest_buildable_design() {
+        let ok = design("count = 2\nheight = 0.05\nthickness = 0.01");
+        let (d, notes) = repair(&ok, None).unwrap();
+        assert!(notes.is_empty() && d == ok);
+        let thin = design("count = 2\nheight = 0.05\nthickness = 0.004");
+        assert_eq!(realised(&thin).unwrap_err().key, "baffles.thickness");
+        let (d, notes) = repair(&thin, None).unwrap();
+        assert_eq!(d.baffles.thickness, 0.01);
+        assert!(notes[0].contains("thickness"), "{notes:?}");
+        // in 2D one small hole becomes a slot thinner than dx
+        let slot = design("count = 1\nheight = 0.05\nthickness = 0.01\nholes = 1\nhole_length = 0.01\nhole_height = 0.005\nhole_centre_height = 0.02");
+        let (d, notes) = repair(&slot, None).unwrap();
+        assert_eq!(d.baffles.holes, 0);
+        assert!(notes[0].contains("holes removed"), "{notes:?}");
+        let crowded = design("count = 30\nheight = 0.05\nthickness = 0.01");
+        let (d, _) = repair(&crowded, None).unwrap();
+        assert!(d.baffles.count < 30 && realised(&d).is_ok());
+        // over the volume cap: lowered to it
+        let tall = design("count = 1\nheight = 0.14\nthickness = 0.01");
+        let v = realised(&tall).unwrap().baffle_volume_m3;
+        let (d, notes) = repair(&tall, Some(0.5 * v)).unwrap();
+        let r = realised(&d).unwrap();
+        assert!(
+            r.baffle_volume_m3 <= 0.5 * v && r.baffle_volume_m3 > 0.3 * v,
+            "{notes:?}"
+        );
+    }
 }

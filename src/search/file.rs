@@ -2,7 +2,7 @@
 //! and verification resolutions. Documented key by key in `docs/search-format.md`.
 
 use crate::io::input::DesignError;
-use crate::tank::design::Design;
+use crate::tank::design::{Design, Mount};
 use crate::tank::generator::realised;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -30,6 +30,16 @@ impl std::fmt::Display for Range {
 /// `space.holes` is 0).
 fn no_hole() -> Range {
     Range::Fixed(0.0)
+}
+
+/// A variable fixed at 1 (equal spacing, one row of holes).
+fn one() -> Range {
+    Range::Fixed(1.0)
+}
+
+/// Baffles on the floor only.
+fn floor_only() -> Vec<Mount> {
+    vec![Mount::Floor]
 }
 
 impl Range {
@@ -62,21 +72,44 @@ pub enum Method {
 pub struct Space {
     /// baffle count (integer range; 0 allowed)
     pub count: Range,
-    /// baffle height as a fraction of the tank height
+    /// baffle height as a fraction of the tank height (from the floor, or down from the lid)
     pub height: Range,
-    /// holes per baffle (integer range; 0 allowed)
+    /// baffle thickness (m)
+    pub thickness: Range,
+    /// spacing exponent p of x_k = L (k/(count + 1))^p, in [0.2, 5]; default 1 (equal)
+    #[serde(default = "one")]
+    pub spacing: Range,
+    /// the mounts the search may choose from: "floor", "lid"; default ["floor"]
+    #[serde(default = "floor_only")]
+    pub mount: Vec<Mount>,
+    /// holes per row of holes (integer range; 0 allowed)
     pub holes: Range,
+    /// rows of holes (integer range >= 1); default 1
+    #[serde(default = "one")]
+    pub hole_rows: Range,
     /// hole length along y (m); required when `holes` allows holes
     #[serde(default = "no_hole")]
     pub hole_length: Range,
     /// hole height along z (m); required when `holes` allows holes
     #[serde(default = "no_hole")]
     pub hole_height: Range,
-    /// hole centre height above the floor (m); required when `holes` allows holes
+    /// centre height of the lowest row of holes above the floor (m); required when `holes`
+    /// allows holes
     #[serde(default = "no_hole")]
     pub hole_centre_height: Range,
-    /// baffle thickness (m), fixed
-    pub thickness: f64,
+}
+
+/// Where the peak term of the objective reads the free surface.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum PeakAt {
+    /// the highest free surface anywhere in the tank (any wall or baffle face, or the crest
+    /// between; `peak_surface_over_l`), so a design cannot score by moving the climb away from
+    /// the right wall (default)
+    #[default]
+    Anywhere,
+    /// the right wall only (`peak_h_over_l`)
+    RightWall,
 }
 
 /// The scalarisation.
@@ -85,6 +118,10 @@ pub struct Space {
 pub struct Objective {
     /// weight of the peak H/L excess relative to the no-baffle tank; default 1
     pub peak_weight: f64,
+    /// where the peak is read: "anywhere" (default) or "right-wall"
+    pub peak_at: PeakAt,
+    /// weight of the peak sloshing force relative to the no-baffle tank's; default 0
+    pub force_weight: f64,
     /// weight of the integrated sloshing relative to the no-baffle tank; default 1
     pub sloshing_weight: f64,
     /// weight of the baffle volume relative to one solid full-height baffle; default 0
@@ -102,6 +139,8 @@ impl Default for Objective {
     fn default() -> Self {
         Objective {
             peak_weight: 1.0,
+            peak_at: PeakAt::Anywhere,
+            force_weight: 0.0,
             sloshing_weight: 1.0,
             volume_weight: 0.0,
             volume_cap: None,
@@ -238,7 +277,10 @@ impl SearchFile {
         for (key, r) in [
             ("space.count", sp.count),
             ("space.height", sp.height),
+            ("space.thickness", sp.thickness),
+            ("space.spacing", sp.spacing),
             ("space.holes", sp.holes),
+            ("space.hole_rows", sp.hole_rows),
             ("space.hole_length", sp.hole_length),
             ("space.hole_height", sp.hole_height),
             ("space.hole_centre_height", sp.hole_centre_height),
@@ -254,7 +296,11 @@ impl SearchFile {
                 return Err(err(key, format!("[{a}, {b}] is not allowed: min > max")));
             }
         }
-        for (key, r) in [("space.count", sp.count), ("space.holes", sp.holes)] {
+        for (key, r) in [
+            ("space.count", sp.count),
+            ("space.holes", sp.holes),
+            ("space.hole_rows", sp.hole_rows),
+        ] {
             let (a, b) = r.bounds();
             if a.fract() != 0.0 || b.fract() != 0.0 {
                 return Err(err(
@@ -304,10 +350,39 @@ impl SearchFile {
                 ),
             ));
         }
-        if !(sp.thickness.is_finite() && sp.thickness > 0.0) {
+        let (t_min, t_max) = sp.thickness.bounds();
+        if t_min <= 0.0 {
             return Err(err(
                 "space.thickness",
                 format!("{} is not allowed: a positive thickness (m)", sp.thickness),
+            ));
+        }
+        let (p_min, p_max) = sp.spacing.bounds();
+        if p_min < 0.2 || p_max > 5.0 {
+            return Err(err(
+                "space.spacing",
+                format!(
+                    "{} is not allowed: the spacing exponent must lie in [0.2, 5]",
+                    sp.spacing
+                ),
+            ));
+        }
+        if sp.hole_rows.bounds().0 < 1.0 {
+            return Err(err(
+                "space.hole_rows",
+                format!("{} is not allowed: at least 1 row", sp.hole_rows),
+            ));
+        }
+        if sp.mount.is_empty()
+            || sp.mount.len() > 2
+            || (sp.mount.len() == 2 && sp.mount[0] == sp.mount[1])
+        {
+            return Err(err(
+                "space.mount",
+                format!(
+                    "{:?} is not allowed: give [\"floor\"], [\"lid\"] or [\"floor\", \"lid\"]",
+                    sp.mount
+                ),
             ));
         }
         if sp.count.bounds().1 > 0.0 {
@@ -315,13 +390,14 @@ impl SearchFile {
                 ("screening", self.screening),
                 ("verification", self.verification),
             ] {
-                let layers = (sp.thickness / r.dx + 1e-9).round();
+                // thinner candidates are repaired up to two layers; the thickest must resolve
+                let layers = (t_max / r.dx + 1e-9).round();
                 if r.dx > 0.0 && layers < 2.0 {
                     return Err(err(
                         "space.thickness",
                         format!(
                             "{} m snaps to {layers} particle layer(s) at the {key} dx = {} m: at least 2 are needed, so no baffle could be built (use a thickness >= {:.4} m or a smaller {key}.dx)",
-                            sp.thickness,
+                            t_max,
                             r.dx,
                             1.5 * r.dx
                         ),

@@ -164,11 +164,11 @@ fn screening_references(
             r.message
         )));
     }
-    let p0 = (r.peak_h_over_l - r.rest_h_over_l).max(1e-12);
-    let s0 = r.integrated_sloshing.max(1e-12);
-    ev.reference = Some((p0, s0));
-    ev.rows[i0].objective =
-        ev.objective(r.peak_h_over_l, r.rest_h_over_l, r.integrated_sloshing, 0.0);
+    ev.reference = Some(evaluator::Figures::reference(
+        &r,
+        ev.search.objective.peak_at,
+    ));
+    ev.rows[i0].objective = ev.objective(&r);
     let mut rows = Vec::new();
     for c in compare {
         let d = at_resolution(c, base, ev.search.screening);
@@ -188,7 +188,9 @@ struct Verification {
     verified: Vec<(usize, usize)>,
     /// (screening row, verification row) of the comparison designs
     compare: Vec<(usize, usize)>,
-    /// all particles of the best candidate at its peak
+    /// the verified candidate with the lowest verification objective: (screening row,
+    /// verification row), and all its particles at its peak
+    best: Option<(usize, usize)>,
     best_vtk: Option<vtkio::Vtk>,
     /// whether the verification kept the screening order of the top candidates
     order_held: Option<bool>,
@@ -212,20 +214,34 @@ fn verify(
     ev.reference = None; // its objective is computed once the verification reference is known
     let (iv0, _) = ev.eval(nb_v, "verification", false).map_err(stop)?;
     let r = &ev.rows[iv0];
-    ev.reference = Some((
-        (r.peak_h_over_l - r.rest_h_over_l).max(1e-12),
-        r.integrated_sloshing.max(1e-12),
-    ));
+    ev.reference = Some(evaluator::Figures::reference(r, search.objective.peak_at));
     let mut verified = Vec::new();
-    let mut best_vtk = None;
-    for (rank, &i) in ranked.iter().take(search.verify_top).enumerate() {
+    let mut snapshots = Vec::new();
+    let mut designs = Vec::new();
+    for &i in ranked.iter().take(search.verify_top) {
         let vars = ev.rows[i].vars;
         let name = format!("verify-{}", ev.rows[i].design);
-        let d = candidate_design(base, &search.space, &vars, vres, &name);
-        let (iv, out) = ev.eval(d, "verification", rank == 0).map_err(stop)?;
-        if rank == 0 {
-            best_vtk = out.and_then(|o| o.peak_snapshot);
-        }
+        let d = candidate_design(base, &vars, vres, &name);
+        // the verification dx may not resolve what the screening built (a plate of two layers
+        // at a finer screening dx): the nearest buildable design is verified, and says so
+        let d = match evaluator::repair(&d, None) {
+            Ok((r, notes)) => {
+                if !notes.is_empty() {
+                    ev.note = Some(format!(
+                        "repaired at the verification dx: {}",
+                        notes.join("; ")
+                    ));
+                }
+                r
+            }
+            Err(_) => d,
+        };
+        // a fresh run keeps its peak snapshot until the best is known (a run reused from an
+        // interrupted search has none: the best one is re-run below to take it)
+        let fresh = !ev.is_cached(&d, "verification");
+        let (iv, out) = ev.eval(d.clone(), "verification", fresh).map_err(stop)?;
+        snapshots.push(out.and_then(|o| o.peak_snapshot));
+        designs.push(d);
         verified.push((i, iv));
     }
     let mut compare_verified = Vec::new();
@@ -238,6 +254,22 @@ fn verify(
     ev.recompute_objectives(|r| r.role == "verification");
     ev.reference = screening_ref;
     ev.write_csv().map_err(SearchError::Io)?;
+    // the most faithful stage decides: the best verified candidate, not the screening's first
+    let pick = (0..verified.len())
+        .filter(|&k| ev.rows[verified[k].1].status == "ok")
+        .min_by(|&a, &b| {
+            ev.rows[verified[a].1]
+                .objective
+                .total_cmp(&ev.rows[verified[b].1].objective)
+        });
+    let best = pick.map(|k| verified[k]);
+    let mut best_vtk = pick.and_then(|k| snapshots[k].take());
+    if let (Some(k), None) = (pick, &best_vtk) {
+        let (_, out) = ev
+            .eval(designs[k].clone(), "verification", true)
+            .map_err(stop)?;
+        best_vtk = out.and_then(|o| o.peak_snapshot);
+    }
     let order_held = (verified.len() >= 2).then(|| {
         let vobj: Vec<f64> = verified
             .iter()
@@ -248,26 +280,38 @@ fn verify(
     Ok(Verification {
         verified,
         compare: compare_verified,
+        best,
         best_vtk,
         order_held,
     })
 }
 
-/// `best.toml` (the best screening candidate at the verification resolution) and `best.vtk`.
+/// `best.toml` (the best verified candidate at the verification resolution, as verified) and
+/// `best.vtk` (its particles at its peak H/L in the verification run).
 fn write_best(
     out: &Path,
     search: &SearchFile,
     base: &Design,
     row: &Row,
+    verified: Option<&Row>,
     best_vtk: Option<vtkio::Vtk>,
 ) -> Result<(), SearchError> {
     let (sres, vres) = (search.screening, search.verification);
     let name = format!("{}-best", search.name);
-    let mut d = candidate_design(base, &search.space, &row.vars, vres, &name);
-    d.description = format!(
-        "best design of search {} (screening objective {:.4} at dx = {} m, {}D); resolution set to the verification dx",
-        search.name, row.objective, sres.dx, sres.dim
-    );
+    let mut d = candidate_design(base, &row.vars, vres, &name);
+    if let Ok((r, _)) = evaluator::repair(&d, None) {
+        d = r;
+    }
+    d.description = match verified {
+        Some(v) => format!(
+            "best verified design of search {} (verification objective {:.4} at dx = {} m, {}D; screening objective {:.4} at dx = {} m, {}D)",
+            search.name, v.objective, vres.dx, vres.dim, row.objective, sres.dx, sres.dim
+        ),
+        None => format!(
+            "best design of search {} (screening objective {:.4} at dx = {} m, {}D; not verified); resolution set to the verification dx",
+            search.name, row.objective, sres.dx, sres.dim
+        ),
+    };
     let text = toml::to_string(&d).map_err(|e| SearchError::Io(e.to_string()))?;
     let p = out.join("best.toml");
     write_atomic(&p, text.as_bytes())
@@ -327,8 +371,12 @@ pub fn run_search(path: &Path, opts: &SearchOptions) -> Result<SearchResult, Sea
     let v = verify(&mut ev, &ranked, &nobaffle, &compare, &refs)?;
     let pareto = pareto_front(&ev.rows);
     rows::write_pareto(out, &ev.rows, &pareto).map_err(SearchError::Io)?;
+    // best.toml and best.vtk: the best verified candidate (the screening's best when nothing
+    // could be verified)
+    let best = v.best.map(|(i, _)| i).or(best);
     if let Some(b) = best {
-        write_best(out, &search, &base, &ev.rows[b], v.best_vtk)?;
+        let verified_row = v.best.map(|(_, iv)| &ev.rows[iv]);
+        write_best(out, &search, &base, &ev.rows[b], verified_row, v.best_vtk)?;
     }
     let ctx = report::ReportInput {
         rows: &ev.rows,
@@ -339,9 +387,10 @@ pub fn run_search(path: &Path, opts: &SearchOptions) -> Result<SearchResult, Sea
         verified: &v.verified,
         compare_verified: &v.compare,
         order_held: v.order_held,
+        best_verified: v.best,
         pareto: &pareto,
     };
-    report::write_report(out, &search, &ctx).map_err(SearchError::Io)?;
+    report::write_report(out, &search, &ctx, base.tank.width).map_err(SearchError::Io)?;
     Ok(SearchResult {
         rows: ev.rows,
         best,

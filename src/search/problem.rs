@@ -1,10 +1,10 @@
 //! The argmin side: the cost function over the free variables, particle swarm with a warm
 //! start, and Nelder-Mead inside an enumeration of the integer variables.
 
-use super::evaluator::{candidate_design, vars_of, EvalStop, Evaluator};
+use super::evaluator::{candidate_design, repair, vars_of, EvalStop, Evaluator};
 use super::file::{Method, SearchFile};
 use super::rows::Vars;
-use crate::tank::design::Design;
+use crate::tank::design::{Design, Mount};
 use argmin::core::{CostFunction, Executor};
 use argmin::solver::neldermead::NelderMead;
 use argmin::solver::particleswarm::ParticleSwarm;
@@ -15,32 +15,44 @@ use std::cell::RefCell;
 #[error("evaluation budget exhausted")]
 struct BudgetExhausted;
 
+/// Number of design variables (see [`ranges`]).
+const N: usize = 10;
+/// The integer (or categorical) variables: count, mount, holes, hole rows.
+const INTEGER: [usize; 4] = [0, 4, 5, 6];
+/// The hole variables, which do nothing without holes.
+const HOLE_VARS: [usize; 4] = [6, 7, 8, 9];
+
 /// Cost function wrapper for argmin: maps a point of the free variables to Vars and evaluates.
 #[derive(Clone)]
 struct Problem<'e, 'a> {
     ev: &'e RefCell<Evaluator<'a>>,
-    /// which of the six variables are free, in order
+    /// which of the variables are free, in order
     free: Vec<usize>,
     /// the full variable vector with fixed values filled in
-    template: [f64; 6],
-    /// (lo, hi) of each of the six variables
-    bounds: [(f64, f64); 6],
+    template: [f64; N],
+    /// (lo, hi) of each variable
+    bounds: [(f64, f64); N],
     error: &'e RefCell<Option<String>>,
 }
 
 impl Problem<'_, '_> {
-    fn vars(&self, x: &[f64]) -> Vars {
+    fn vars(&self, x: &[f64], mounts: &[Mount]) -> Vars {
         let mut v = self.template;
         for (k, &i) in self.free.iter().enumerate() {
             v[i] = x[k].clamp(self.bounds[i].0, self.bounds[i].1);
         }
+        let m = (v[4].round().max(0.0) as usize).min(mounts.len().saturating_sub(1));
         Vars {
             count: v[0].round() as usize,
             height: v[1],
-            holes: v[2].round() as usize,
-            hole_length: v[3],
-            hole_height: v[4],
-            hole_centre_height: v[5],
+            thickness: v[2],
+            spacing: v[3],
+            mount: mounts.get(m).copied().unwrap_or_default(),
+            holes: v[5].round() as usize,
+            hole_rows: (v[6].round() as usize).max(1),
+            hole_length: v[7],
+            hole_height: v[8],
+            hole_centre_height: v[9],
         }
     }
 }
@@ -49,13 +61,24 @@ impl CostFunction for Problem<'_, '_> {
     type Param = Vec<f64>;
     type Output = f64;
     fn cost(&self, x: &Vec<f64>) -> Result<f64, argmin::core::Error> {
-        let vars = self.vars(x);
         let mut ev = self.ev.borrow_mut();
+        let vars = self.vars(x, &ev.search.space.mount);
         if ev.calls > 20 * ev.search.budget + 100 {
             return Err(BudgetExhausted.into());
         }
         let name = format!("candidate-{}", ev.rows.len());
-        let d = candidate_design(ev.base, &ev.search.space, &vars, ev.search.screening, &name);
+        let proposal = candidate_design(ev.base, &vars, ev.search.screening, &name);
+        // a proposal the generator cannot build (or over the volume cap) is moved to the nearest
+        // buildable design, which is run in its place and says so in its row
+        let d = match repair(&proposal, ev.search.objective.volume_cap) {
+            Ok((d, notes)) => {
+                if !notes.is_empty() {
+                    ev.note = Some(format!("repaired: {}", notes.join("; ")));
+                }
+                d
+            }
+            Err(_) => proposal,
+        };
         match ev.eval(d, "candidate", false) {
             Ok((i, _)) => Ok(ev.rows[i].objective),
             Err(EvalStop::Budget) => Err(BudgetExhausted.into()),
@@ -67,13 +90,23 @@ impl CostFunction for Problem<'_, '_> {
     }
 }
 
-/// The six variables in order: count, height, holes, hole length, hole height, hole centre.
-fn ranges(search: &SearchFile) -> [super::file::Range; 6] {
+/// The variables in order: count, height, thickness, spacing, mount (an index into
+/// `space.mount`), holes, hole rows, hole length, hole height, hole centre height.
+fn ranges(search: &SearchFile) -> [super::file::Range; N] {
     let sp = &search.space;
+    let mount = if sp.mount.len() > 1 {
+        super::file::Range::Span([0.0, (sp.mount.len() - 1) as f64])
+    } else {
+        super::file::Range::Fixed(0.0)
+    };
     [
         sp.count,
         sp.height,
+        sp.thickness,
+        sp.spacing,
+        mount,
         sp.holes,
+        sp.hole_rows,
         sp.hole_length,
         sp.hole_height,
         sp.hole_centre_height,
@@ -85,9 +118,9 @@ pub(super) fn optimise(ev: &RefCell<Evaluator>, compare: &[Design]) -> Result<()
     let error = RefCell::new(None);
     let search = ev.borrow().search;
     let ranges = ranges(search);
-    let bounds: [(f64, f64); 6] = std::array::from_fn(|i| ranges[i].bounds());
-    let template: [f64; 6] = std::array::from_fn(|i| 0.5 * (bounds[i].0 + bounds[i].1));
-    let prob = |free: Vec<usize>, template: [f64; 6], bounds: [(f64, f64); 6]| Problem {
+    let bounds: [(f64, f64); N] = std::array::from_fn(|i| ranges[i].bounds());
+    let template: [f64; N] = std::array::from_fn(|i| 0.5 * (bounds[i].0 + bounds[i].1));
+    let prob = |free: Vec<usize>, template: [f64; N], bounds: [(f64, f64); N]| Problem {
         ev,
         free,
         template,
@@ -96,15 +129,16 @@ pub(super) fn optimise(ev: &RefCell<Evaluator>, compare: &[Design]) -> Result<()
     };
     match search.method {
         Method::ParticleSwarm => {
-            let free: Vec<usize> = (0..6).filter(|&i| ranges[i].is_free()).collect();
+            let free: Vec<usize> = (0..N).filter(|&i| ranges[i].is_free()).collect();
             if free.is_empty() {
                 let _ = prob(free, template, bounds).cost(&Vec::new());
             } else {
                 // integers are relaxed to [min - 0.5, max + 0.5] so rounding gives each value an
                 // equal share of the box
                 let mut b = bounds;
-                b[0] = (b[0].0 - 0.49, b[0].1 + 0.49);
-                b[2] = (b[2].0 - 0.49, b[2].1 + 0.49);
+                for i in INTEGER {
+                    b[i] = (b[i].0 - 0.49, b[i].1 + 0.49);
+                }
                 swarm(&prob(free, template, b), search, compare);
             }
         }
@@ -124,10 +158,18 @@ fn warm_starts(prob: &Problem, search: &SearchFile, compare: &[Design]) -> Vec<V
         .iter()
         .filter_map(|c| {
             let v = vars_of(c);
+            let mount = search.space.mount.iter().position(|&m| m == v.mount)?;
+            if !c.baffles.positions.is_empty() {
+                return None; // given positions are not a point of the spacing law
+            }
             let full = [
                 v.count as f64,
                 v.height,
+                v.thickness,
+                v.spacing,
+                mount as f64,
                 v.holes as f64,
+                v.hole_rows as f64,
                 v.hole_length,
                 v.hole_height,
                 v.hole_centre_height,
@@ -138,12 +180,12 @@ fn warm_starts(prob: &Problem, search: &SearchFile, compare: &[Design]) -> Vec<V
                 .iter()
                 .zip(&x)
                 .all(|(&i, &xi)| xi >= b[i].0 && xi <= b[i].1)
-                && (0..6).all(|i| {
+                && (0..N).all(|i| {
                     prob.free.contains(&i)
                         || (full[i] - prob.template[i]).abs() < 1e-12
-                        || i >= 3 && v.holes == 0
+                        || HOLE_VARS.contains(&i) && v.holes == 0
                 });
-            (inside && (c.baffles.thickness - search.space.thickness).abs() < 1e-12).then_some(x)
+            inside.then_some(x)
         })
         .take(search.swarm_size)
         .collect()
@@ -193,43 +235,52 @@ fn swarm(prob: &Problem, search: &SearchFile, compare: &[Design]) {
         .run();
 }
 
-/// Every (count, holes) pair of the ranges, with a Nelder-Mead search over the continuous
-/// variables inside each; each pair may spend up to its share of the budget, the last one
-/// what is left.
+/// Every combination of the integer variables (count, mount, holes, hole rows) in the ranges,
+/// with a Nelder-Mead search over the continuous variables inside each; each combination may
+/// spend up to its share of the budget, the last one what is left.
 fn nelder_mead<'e, 'a>(
     ev: &'e RefCell<Evaluator<'a>>,
     search: &SearchFile,
-    ranges: &[super::file::Range; 6],
-    template: [f64; 6],
-    bounds: [(f64, f64); 6],
-    prob: &impl Fn(Vec<usize>, [f64; 6], [(f64, f64); 6]) -> Problem<'e, 'a>,
+    ranges: &[super::file::Range; N],
+    template: [f64; N],
+    bounds: [(f64, f64); N],
+    prob: &impl Fn(Vec<usize>, [f64; N], [(f64, f64); N]) -> Problem<'e, 'a>,
 ) {
-    let (c0, c1) = (bounds[0].0 as usize, bounds[0].1 as usize);
-    let (h0, h1) = (bounds[2].0 as usize, bounds[2].1 as usize);
+    let span = |i: usize| bounds[i].0 as usize..=bounds[i].1 as usize;
     let mut combos = Vec::new();
-    for c in c0..=c1 {
+    for c in span(0) {
         if c == 0 {
-            combos.push((0, 0));
+            combos.push([0, 0, 0, 1]);
             continue;
         }
-        for h in h0..=h1 {
-            combos.push((c, h));
+        for m in span(4) {
+            for h in span(5) {
+                if h == 0 {
+                    combos.push([c, m, 0, 1]);
+                    continue;
+                }
+                for r in span(6) {
+                    combos.push([c, m, h, r]);
+                }
+            }
         }
     }
     let share = (search.budget / combos.len().max(1)).max(1);
     let n_combos = combos.len();
-    for (k, (c, h)) in combos.into_iter().enumerate() {
+    for (k, combo) in combos.into_iter().enumerate() {
         ev.borrow_mut().limit = if k + 1 == n_combos {
             search.budget
         } else {
             share * (k + 1)
         };
         let mut t = template;
-        t[0] = c as f64;
-        t[2] = h as f64;
-        let free: Vec<usize> = [1usize, 3, 4, 5]
+        for (slot, &i) in INTEGER.iter().enumerate() {
+            t[i] = combo[slot] as f64;
+        }
+        let (c, h) = (combo[0], combo[2]);
+        let free: Vec<usize> = [1usize, 2, 3, 7, 8, 9]
             .into_iter()
-            .filter(|&i| ranges[i].is_free() && c > 0 && (i == 1 || h > 0))
+            .filter(|&i| ranges[i].is_free() && c > 0 && (!HOLE_VARS.contains(&i) || h > 0))
             .collect();
         if free.is_empty() {
             let _ = prob(free, t, bounds).cost(&Vec::new());

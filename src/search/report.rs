@@ -26,6 +26,8 @@ pub(super) struct ReportInput<'a> {
     pub compare_verified: &'a [(usize, usize)],
     /// whether verification kept the order
     pub order_held: Option<bool>,
+    /// (screening, verification) rows of the best verified candidate
+    pub best_verified: Option<(usize, usize)>,
     /// the Pareto rows
     pub pareto: &'a [usize],
 }
@@ -71,41 +73,167 @@ fn hl_figure(out: &Path, search: &SearchFile, x: &ReportInput) -> Result<(), Str
     Ok(())
 }
 
-/// Figure 2: the Pareto front (integrated sloshing against volume).
+/// Figure 2: the candidates and the Pareto front (in peak, integral, volume and force) in four
+/// 2D projections, `pareto.svg` (integrated sloshing against volume) and `pareto_*.svg`.
 fn pareto_figure(out: &Path, x: &ReportInput) -> Result<(), String> {
     let ReportInput { rows, pareto, .. } = *x;
     let ok: Vec<usize> = (0..rows.len())
         .filter(|&i| rows[i].status == "ok" && rows[i].role != "verification")
         .collect();
+    type Axis = (&'static str, fn(&Row) -> f64);
+    let volume: Axis = ("baffle volume (m^3)", |r| r.baffle_volume_m3);
+    let sloshing: Axis = ("integrated sloshing (-)", |r| r.integrated_sloshing);
+    let peak: Axis = ("peak H/L (-)", |r| r.peak_h_over_l);
+    let force: Axis = ("peak sloshing force (N)", |r| r.peak_sloshing_force);
+    for (file, (xl, fx), (yl, fy)) in [
+        ("pareto.svg", volume, sloshing),
+        ("pareto_volume_peak.svg", volume, peak),
+        ("pareto_peak_sloshing.svg", peak, sloshing),
+        ("pareto_volume_force.svg", volume, force),
+    ] {
+        let pts = |set: &[usize]| -> Vec<(f64, f64)> {
+            set.iter()
+                .map(|&i| (fx(&rows[i]), fy(&rows[i])))
+                .filter(|p| p.0.is_finite() && p.1.is_finite())
+                .collect()
+        };
+        let svg = plot::chart(
+            "Candidates and the Pareto front (peak, integral, volume, force)",
+            xl,
+            yl,
+            &[
+                Series {
+                    label: "evaluated".into(),
+                    points: pts(&ok),
+                    markers: true,
+                    colour: plot::colour(0),
+                },
+                Series {
+                    label: "Pareto front".into(),
+                    points: pts(pareto),
+                    markers: true,
+                    colour: plot::colour(1),
+                },
+            ],
+        );
+        let p = out.join(file);
+        write_atomic(&p, svg.as_bytes()).map_err(|e| format!("{}: {e}", p.display()))?;
+    }
+    Ok(())
+}
+
+/// The candidates that ran, in evaluation order.
+fn ran_in_order(rows: &[Row]) -> Vec<usize> {
+    (0..rows.len())
+        .filter(|&i| rows[i].role == "candidate" && rows[i].status != "refused")
+        .collect()
+}
+
+/// Figure 3: the best objective so far against the candidates run (`convergence.svg`), and the
+/// per-generation spread (a generation = `swarm_size` consecutive candidate runs).
+fn convergence(
+    out: &Path,
+    s: &mut String,
+    search: &SearchFile,
+    rows: &[Row],
+) -> Result<(), String> {
+    let ran = ran_in_order(rows);
+    let mut best = f64::INFINITY;
+    let mut pts = Vec::new();
+    let mut all = Vec::new();
+    for (k, &i) in ran.iter().enumerate() {
+        let j = rows[i].objective;
+        best = best.min(j);
+        pts.push(((k + 1) as f64, best));
+        all.push(((k + 1) as f64, j));
+    }
     let svg = plot::chart(
-        "Candidates and Pareto front",
-        "baffle volume (m^3)",
-        "integrated sloshing (-)",
+        "Search convergence",
+        "candidates run",
+        "objective J (-)",
         &[
             Series {
-                label: "evaluated".into(),
-                points: ok
-                    .iter()
-                    .map(|&i| (rows[i].baffle_volume_m3, rows[i].integrated_sloshing))
-                    .collect(),
+                label: "each candidate".into(),
+                points: all,
                 markers: true,
                 colour: plot::colour(0),
             },
             Series {
-                label: "Pareto front".into(),
-                points: pareto
-                    .iter()
-                    .map(|&i| (rows[i].baffle_volume_m3, rows[i].integrated_sloshing))
-                    .collect(),
-                markers: true,
+                label: "best so far".into(),
+                points: pts,
+                markers: false,
                 colour: plot::colour(1),
             },
         ],
     );
-    let p = out.join("pareto.svg");
+    let p = out.join("convergence.svg");
     write_atomic(&p, svg.as_bytes()).map_err(|e| format!("{}: {e}", p.display()))?;
+    let _ = writeln!(
+        s,
+        "## Convergence
 
+![best objective against candidates run](convergence.svg)
+"
+    );
+    let g = search.swarm_size.max(1);
+    let _ = writeln!(
+        s,
+        "Per generation ({g} consecutive candidate runs; failed runs score the penalty):
+"
+    );
+    let _ = writeln!(
+        s,
+        "| generation | runs | best J | median J | worst J | best so far |"
+    );
+    let _ = writeln!(s, "|---|---|---|---|---|---|");
+    let mut so_far = f64::INFINITY;
+    for (k, chunk) in ran.chunks(g).enumerate() {
+        let mut j: Vec<f64> = chunk.iter().map(|&i| rows[i].objective).collect();
+        j.sort_by(f64::total_cmp);
+        so_far = so_far.min(j[0]);
+        let _ = writeln!(
+            s,
+            "| {} | {} | {:.4} | {:.4} | {:.4} | {:.4} |",
+            k + 1,
+            j.len(),
+            j[0],
+            j[j.len() / 2],
+            j[j.len() - 1],
+            so_far
+        );
+    }
+    let _ = writeln!(s);
     Ok(())
+}
+
+/// The sketch of row `i`'s realised geometry as `sketch_NNNN.svg`; its file name, or None for
+/// a row without geometry.
+fn sketch(out: &Path, rows: &[Row], i: usize, tank_width: f64) -> Result<Option<String>, String> {
+    let Some(g) = rows[i].geometry.as_ref() else {
+        return Ok(None);
+    };
+    let sk = crate::io::sketch::TankSketch {
+        length: g.length,
+        height: g.height,
+        width: if g.dim == 3 { g.width } else { tank_width },
+        fill_height: g.fill_height,
+        baffle_x: g.baffle_x.clone(),
+        thickness: g.baffle_thickness,
+        bottom: g.baffle_bottom,
+        plate_height: g.baffle_height,
+        holes: g.holes,
+        hole_rows: g.hole_rows,
+        hole_length: g.hole_length,
+        hole_height: g.hole_height,
+        hole_centre: g.hole_centre_height,
+        slot: g.dim == 2,
+    };
+    let title = format!("row {i}: {} ({}D, dx = {} m)", rows[i].design, g.dim, g.dx);
+    let name = format!("sketch_{i:04}.svg");
+    let p = out.join(&name);
+    write_atomic(&p, crate::io::sketch::svg(&sk, &title).as_bytes())
+        .map_err(|e| format!("{}: {e}", p.display()))?;
+    Ok(Some(name))
 }
 
 /// The method, the objective and the counts.
@@ -125,10 +253,15 @@ fn header(s: &mut String, search: &SearchFile, x: &ReportInput) {
     let o = &search.objective;
     let _ = writeln!(
         s,
-        "Objective J = {} (peak - rest)/(peak0 - rest0) + {} S/S0 + {} V/V1 (no-baffle tank: J = {:.3}); volume cap {}; refused and failed candidates score {}.\n",
+        "Objective J = {} (peak - rest)/(peak0 - rest0) + {} S/S0 + {} V/V1 + {} F/F0, the peak read {}, F the peak sloshing force (no-baffle tank: J = {:.3}); volume cap {}; refused and failed candidates score {}.\n",
         o.peak_weight,
         o.sloshing_weight,
         o.volume_weight,
+        o.force_weight,
+        match o.peak_at {
+            super::file::PeakAt::Anywhere => "anywhere in the tank (peak_surface_over_l)",
+            super::file::PeakAt::RightWall => "at the right wall (peak_h_over_l)",
+        },
         rows[nobaffle].objective,
         o.volume_cap.map(|c| format!("{c:.3e} m^3")).unwrap_or_else(|| "none".into()),
         o.penalty
@@ -141,16 +274,21 @@ fn header(s: &mut String, search: &SearchFile, x: &ReportInput) {
         .iter()
         .filter(|r| r.role == "candidate" && r.status == "failed")
         .count();
+    let n_rep = rows
+        .iter()
+        .filter(|r| r.role == "candidate" && r.message.starts_with("repaired"))
+        .count();
     let _ = writeln!(
         s,
-        "{} candidates ran ({} failed), {} were refused by the generator or the volume cap.\n",
+        "{} candidates ran ({} failed); {} proposals the generator could not build or that exceeded the volume cap were repaired to the nearest buildable design (what changed is in the row's message in evaluations.csv; a repaired design already evaluated costs nothing) and {} could not be repaired.\n",
         ranked.len() + n_fail,
         n_fail,
+        n_rep,
         n_ref
     );
     let _ = writeln!(
         s,
-        "![H/L curves](hl_curves.svg)\n\n![Pareto front](pareto.svg)\n"
+        "![H/L curves](hl_curves.svg)\n\nPareto front in (peak H/L, integrated sloshing, baffle volume, peak sloshing force), four projections:\n\n![volume-sloshing](pareto.svg) ![volume-peak](pareto_volume_peak.svg)\n![peak-sloshing](pareto_peak_sloshing.svg) ![volume-force](pareto_volume_force.svg)\n"
     );
 }
 
@@ -158,39 +296,56 @@ fn header(s: &mut String, search: &SearchFile, x: &ReportInput) {
 fn line(s: &mut String, rows: &[Row], rank: String, i: usize) {
     let r = &rows[i];
     let g = r.geometry.as_ref();
+    let plate = g
+        .map(|g| {
+            format!(
+                "{} x {:.1} mm, z {:.1}-{:.1}",
+                g.baffle_x.len(),
+                1e3 * g.baffle_thickness,
+                1e3 * g.baffle_bottom,
+                1e3 * (g.baffle_bottom + g.baffle_height)
+            )
+        })
+        .unwrap_or_else(|| format!("{} (refused)", r.vars.count));
+    let holes = g
+        .filter(|g| g.holes > 0)
+        .map(|g| {
+            if g.dim == 3 {
+                format!(
+                    "{} x {} of {:.1} x {:.1} @ {:.1}",
+                    g.hole_rows,
+                    g.holes,
+                    1e3 * g.hole_length,
+                    1e3 * g.hole_height,
+                    1e3 * g.hole_centre_height
+                )
+            } else {
+                format!(
+                    "{} slot(s) {:.1} @ {:.1}",
+                    g.hole_rows,
+                    1e3 * g.hole_height,
+                    1e3 * g.hole_centre_height
+                )
+            }
+        })
+        .unwrap_or_else(|| "-".into());
     let _ = writeln!(
         s,
-        "| {rank} | {i} {} | {} | {} | {} | {} | {:.3e} | {:.4} | {:.3} | {:.4} | {:.4} |",
+        "| {rank} | {i} {} | {plate} | {:?} | {:.2} | {holes} | {:.3e} | {:.4} | {:.3} | {:.4} | {:.4} | {:.2} | {:.4} |",
         r.design,
-        r.vars.count,
-        g.map(|g| format!("{:.4}", g.baffle_height))
-            .unwrap_or_else(|| format!("{:.4}", r.vars.height)),
-        r.vars.holes,
-        g.filter(|g| g.holes > 0)
-            .map(|g| {
-                if g.dim == 3 {
-                    format!(
-                        "{:.1} x {:.1} @ {:.1}",
-                        1e3 * g.hole_length,
-                        1e3 * g.hole_height,
-                        1e3 * g.hole_centre_height
-                    )
-                } else {
-                    format!(
-                        "2D slot {:.1} @ {:.1}",
-                        1e3 * g.hole_height,
-                        1e3 * g.hole_centre_height
-                    )
-                }
-            })
-            .unwrap_or_else(|| "-".into()),
+        r.vars.mount,
+        r.vars.spacing,
         r.baffle_volume_m3,
         r.peak_h_over_l,
         r.peak_tau,
         r.integrated_sloshing,
+        r.peak_surface_over_l,
+        r.peak_sloshing_force,
         r.objective
     );
 }
+
+const TABLE_HEAD: &str = "| rank | row | plates: count x thickness, z | mount | spacing p | holes: rows x count of l x h @ z (mm) | volume (m^3) | peak H/L | tau | integrated | peak surface / L | peak force (N) | J |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|";
 
 /// The ranked candidates and the references at the screening resolution.
 fn ranking(s: &mut String, x: &ReportInput) {
@@ -202,14 +357,12 @@ fn ranking(s: &mut String, x: &ReportInput) {
         ..
     } = *x;
     let _ = writeln!(s, "## Ranked candidates (screening)\n");
-    let _ = writeln!(s, "| rank | row | count | height (m) | holes | holes: l x h @ z (mm) | volume (m^3) | peak H/L | tau | integrated | J |");
-    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(s, "{TABLE_HEAD}");
     for (k, &i) in ranked.iter().enumerate().take(15) {
         line(s, rows, (k + 1).to_string(), i);
     }
     let _ = writeln!(s, "\nReferences at the screening resolution:\n");
-    let _ = writeln!(s, "| | row | count | height (m) | holes | hole | volume (m^3) | peak H/L | tau | integrated | J |");
-    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(s, "{TABLE_HEAD}");
     line(s, rows, "ref".into(), nobaffle);
     for &c in compare {
         if rows[c].status == "ok" {
@@ -217,77 +370,137 @@ fn ranking(s: &mut String, x: &ReportInput) {
         } else {
             let _ = writeln!(
                 s,
-                "| ref | {c} {} | {} at this resolution: {} |||||||||",
+                "| ref | {c} {} | {} at this resolution: {} |||||||||||",
                 rows[c].design, rows[c].status, rows[c].message
             );
         }
     }
 }
 
-/// The verification table and the best design against the comparison designs.
+/// The stage table (each verified design and reference at both stages, with the parts of
+/// the objective), the rank agreement between the stages, and the best verified design
+/// against the comparison designs.
 fn verification(s: &mut String, search: &SearchFile, x: &ReportInput) {
     let ReportInput {
         rows,
-        best,
         verified,
         compare_verified,
         order_held,
+        best_verified,
         ..
     } = *x;
+    let (sr, vr) = (search.screening, search.verification);
     let _ = writeln!(
         s,
-        "\n## Verification at dx = {} m ({}D)\n",
-        search.verification.dx, search.verification.dim
+        "\n## Verification at dx = {} m ({}D)\n\nEach design at the screening stage ({}D, dx = {} m) and the verification stage ({}D, dx = {} m); J is normalised by the no-baffle tank of the same stage.\n",
+        vr.dx, vr.dim, sr.dim, sr.dx, vr.dim, vr.dx
     );
-    let _ = writeln!(s, "| design | screening J | verification J | verification peak H/L | verification integrated |");
-    let _ = writeln!(s, "|---|---|---|---|---|");
+    let _ = writeln!(s, "| design | stage | status | peak H/L | integrated | peak surface / L | peak force (N) | volume (m^3) | J |");
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|");
     for &(i, iv) in verified.iter().chain(compare_verified) {
-        let _ = writeln!(
-            s,
-            "| {} | {:.4} | {:.4} ({}) | {:.4} | {:.4} |",
-            rows[i].design,
-            rows[i].objective,
-            rows[iv].objective,
-            rows[iv].status,
-            rows[iv].peak_h_over_l,
-            rows[iv].integrated_sloshing
-        );
+        for (stage, k) in [("screening", i), ("verification", iv)] {
+            let r = &rows[k];
+            let _ = writeln!(
+                s,
+                "| {} | {stage} | {} | {:.4} | {:.4} | {:.4} | {:.2} | {:.3e} | {:.4} |",
+                rows[i].design,
+                r.status,
+                r.peak_h_over_l,
+                r.integrated_sloshing,
+                r.peak_surface_over_l,
+                r.peak_sloshing_force,
+                r.baffle_volume_m3,
+                r.objective
+            );
+        }
     }
+    let pairs: Vec<(f64, f64)> = verified
+        .iter()
+        .chain(compare_verified)
+        .filter(|&&(i, iv)| rows[i].status == "ok" && rows[iv].status == "ok")
+        .map(|&(i, iv)| (rows[i].objective, rows[iv].objective))
+        .collect();
+    let (a, b): (Vec<f64>, Vec<f64>) = pairs.iter().copied().unzip();
     let _ = writeln!(
         s,
-        "\nOrder of the top candidates after verification: {}.",
+        "\nRank agreement between the stages (Spearman's rho of J over the {} designs run at both): {}. Order of the top candidates after verification: {}.",
+        pairs.len(),
+        crate::io::stats::spearman(&a, &b)
+            .map(|r| format!("{r:.3}"))
+            .unwrap_or_else(|| "not defined (fewer than 3 designs, or a constant J)".into()),
         match order_held {
             Some(true) => "held",
             Some(false) => "changed",
             None => "not tested (fewer than two candidates)",
         }
     );
-    if let (Some(b), Some(&(_, bv))) = (best, verified.first()) {
+    if let Some((b, bv)) = best_verified {
+        let _ = writeln!(
+            s,
+            "\n**Best verified design: row {b} `{}`** (verification row {bv}, J {:.4}); `best.toml` and `best.vtk` are this design at the verification stage.",
+            rows[b].design, rows[bv].objective
+        );
         for &(c, cv) in compare_verified {
             let _ = writeln!(
                 s,
-                "\nBest against `{}`: screening J {:.4} vs {:.4} ({}), verification J {:.4} vs {:.4}, volume {:.3e} vs {:.3e} m^3.",
+                "\nBest against `{}` at the verification stage: peak H/L {:.4} vs {:.4} ({:+.1} %), integrated sloshing {:.4} vs {:.4} ({:+.1} %), volume {:.3e} vs {:.3e} m^3, J {:.4} vs {:.4} ({}).",
                 rows[c].design,
-                rows[b].objective,
-                rows[c].objective,
-                rows[c].status,
+                rows[bv].peak_h_over_l,
+                rows[cv].peak_h_over_l,
+                100.0 * (rows[bv].peak_h_over_l / rows[cv].peak_h_over_l - 1.0),
+                rows[bv].integrated_sloshing,
+                rows[cv].integrated_sloshing,
+                100.0 * (rows[bv].integrated_sloshing / rows[cv].integrated_sloshing - 1.0),
+                rows[bv].baffle_volume_m3,
+                rows[cv].baffle_volume_m3,
                 rows[bv].objective,
                 rows[cv].objective,
-                rows[b].baffle_volume_m3,
-                rows[c].baffle_volume_m3
+                rows[cv].status
             );
         }
     }
 }
 
-/// Write `report.md`, `hl_curves.svg` and `pareto.svg`.
-pub(super) fn write_report(out: &Path, search: &SearchFile, x: &ReportInput) -> Result<(), String> {
+/// Sketches of the best verified design and of the comparison designs (verification stage).
+fn sketches(
+    out: &Path,
+    s: &mut String,
+    search: &SearchFile,
+    x: &ReportInput,
+    width: f64,
+) -> Result<(), String> {
+    let mut shown = Vec::new();
+    if let Some((_, bv)) = x.best_verified {
+        shown.push(bv);
+    } else if let Some(b) = x.best {
+        shown.push(b);
+    }
+    shown.extend(x.compare_verified.iter().map(|&(_, cv)| cv));
+    let _ = writeln!(s, "\n## Designs\n\nTo scale, front view above the plan view; the liquid at rest in blue (verification stage, {}D dx = {} m).\n", search.verification.dim, search.verification.dx);
+    for i in shown {
+        if let Some(name) = sketch(out, x.rows, i, width)? {
+            let _ = writeln!(s, "![{}]({name})\n", x.rows[i].design);
+        }
+    }
+    Ok(())
+}
+
+/// Write `report.md` with its figures: `hl_curves.svg`, the Pareto projections, `convergence.svg`
+/// and the design sketches.
+pub(super) fn write_report(
+    out: &Path,
+    search: &SearchFile,
+    x: &ReportInput,
+    tank_width: f64,
+) -> Result<(), String> {
     hl_figure(out, search, x)?;
     pareto_figure(out, x)?;
     let mut s = String::new();
     header(&mut s, search, x);
+    convergence(out, &mut s, search, x.rows)?;
     ranking(&mut s, x);
     verification(&mut s, search, x);
+    sketches(out, &mut s, search, x, tank_width)?;
     let _ = writeln!(s, "\nFiles: `evaluations.csv` (every evaluation), `pareto.csv`, `best.toml` (run it with `sloshing-opt eval best.toml`), `best.vtk` (open in ParaView, colour by `pressure` or `velocity`, threshold `id`), `runs/NNNN.csv` (time series of row NNNN).");
     let p = out.join("report.md");
     write_atomic(&p, s.as_bytes()).map_err(|e| format!("{}: {e}", p.display()))

@@ -2,6 +2,7 @@
 //! crate (numbers as Rust's shortest round-trip text), and the Pareto front of the rows.
 
 use crate::io::csv::{display, display_opt};
+use crate::tank::design::Mount;
 use crate::tank::eval::Sample;
 use crate::tank::generator::Realised;
 use serde::{Deserialize, Serialize};
@@ -14,14 +15,40 @@ pub struct Vars {
     pub count: usize,
     /// height fraction
     pub height: f64,
-    /// holes per baffle
+    /// baffle thickness (m)
+    pub thickness: f64,
+    /// spacing exponent p of x_k = L (k/(count + 1))^p
+    pub spacing: f64,
+    /// floor or lid
+    pub mount: Mount,
+    /// holes per row
     pub holes: usize,
+    /// rows of holes
+    pub hole_rows: usize,
     /// hole length (m)
     pub hole_length: f64,
     /// hole height (m)
     pub hole_height: f64,
-    /// hole centre height (m)
+    /// hole centre height of the lowest row (m)
     pub hole_centre_height: f64,
+}
+
+impl Default for Vars {
+    /// No baffle; the design defaults for the rest.
+    fn default() -> Self {
+        Vars {
+            count: 0,
+            height: 0.0,
+            thickness: 0.01,
+            spacing: 1.0,
+            mount: Mount::Floor,
+            holes: 0,
+            hole_rows: 1,
+            hole_length: 0.0,
+            hole_height: 0.0,
+            hole_centre_height: 0.0,
+        }
+    }
 }
 
 /// One row of evaluations.csv.
@@ -45,6 +72,10 @@ pub struct Row {
     pub rest_h_over_l: f64,
     /// integrated sloshing
     pub integrated_sloshing: f64,
+    /// highest free surface anywhere in the tank over L
+    pub peak_surface_over_l: f64,
+    /// largest horizontal sloshing force on the tank (N)
+    pub peak_sloshing_force: f64,
     /// objective
     pub objective: f64,
     /// ok, refused or failed
@@ -70,7 +101,13 @@ struct CsvRow {
     count: usize,
     #[serde(serialize_with = "display")]
     height_fraction: f64,
+    #[serde(serialize_with = "display")]
+    thickness: f64,
+    #[serde(serialize_with = "display")]
+    spacing: f64,
+    mount: Mount,
     holes: usize,
+    hole_rows: usize,
     #[serde(serialize_with = "display")]
     hole_length: f64,
     #[serde(serialize_with = "display")]
@@ -81,7 +118,10 @@ struct CsvRow {
     #[serde(serialize_with = "display_opt")]
     realised_height: Option<f64>,
     #[serde(serialize_with = "display_opt")]
+    realised_bottom: Option<f64>,
+    #[serde(serialize_with = "display_opt")]
     realised_thickness: Option<f64>,
+    realised_hole_rows: Option<usize>,
     #[serde(serialize_with = "display_opt")]
     realised_hole_length: Option<f64>,
     #[serde(serialize_with = "display_opt")]
@@ -98,6 +138,10 @@ struct CsvRow {
     rest_h_over_l: f64,
     #[serde(serialize_with = "display")]
     integrated_sloshing: f64,
+    #[serde(serialize_with = "display")]
+    peak_surface_over_l: f64,
+    #[serde(serialize_with = "display")]
+    peak_sloshing_force: f64,
     #[serde(serialize_with = "display")]
     objective: f64,
     status: String,
@@ -148,13 +192,19 @@ impl Row {
             design: self.design.clone(),
             count: v.count,
             height_fraction: v.height,
+            thickness: v.thickness,
+            spacing: v.spacing,
+            mount: v.mount,
             holes: v.holes,
+            hole_rows: v.hole_rows,
             hole_length: v.hole_length,
             hole_height: v.hole_height,
             hole_centre_height: v.hole_centre_height,
             realised_count: g.map(|g| g.baffle_x.len()),
             realised_height: g.map(|g| g.baffle_height),
+            realised_bottom: g.map(|g| g.baffle_bottom),
             realised_thickness: g.map(|g| g.baffle_thickness),
+            realised_hole_rows: g.map(|g| g.hole_rows),
             realised_hole_length: g.map(|g| g.hole_length),
             realised_hole_height: g.map(|g| g.hole_height),
             realised_hole_centre_height: g.map(|g| g.hole_centre_height),
@@ -163,6 +213,8 @@ impl Row {
             peak_tau: self.peak_tau,
             rest_h_over_l: self.rest_h_over_l,
             integrated_sloshing: self.integrated_sloshing,
+            peak_surface_over_l: self.peak_surface_over_l,
+            peak_sloshing_force: self.peak_sloshing_force,
             objective: self.objective,
             status: self.status.clone(),
             message: self.message.clone(),
@@ -183,7 +235,11 @@ impl Row {
             vars: Vars {
                 count: c.count,
                 height: c.height_fraction,
+                thickness: c.thickness,
+                spacing: c.spacing,
+                mount: c.mount,
                 holes: c.holes,
+                hole_rows: c.hole_rows,
                 hole_length: c.hole_length,
                 hole_height: c.hole_height,
                 hole_centre_height: c.hole_centre_height,
@@ -194,6 +250,8 @@ impl Row {
             peak_tau: c.peak_tau,
             rest_h_over_l: c.rest_h_over_l,
             integrated_sloshing: c.integrated_sloshing,
+            peak_surface_over_l: c.peak_surface_over_l,
+            peak_sloshing_force: c.peak_sloshing_force,
             objective: c.objective,
             status: c.status,
             message: c.message,
@@ -285,7 +343,7 @@ pub fn read_rows(path: &Path) -> Result<Resumed, String> {
 }
 
 /// Indices of the non-dominated screening rows (candidates and references, status ok) in
-/// (integrated sloshing, peak H/L, baffle volume), all minimised.
+/// (integrated sloshing, peak H/L, baffle volume, peak sloshing force), all minimised.
 pub fn pareto_front(rows: &[Row]) -> Vec<usize> {
     let pts: Vec<usize> = (0..rows.len())
         .filter(|&i| rows[i].status == "ok" && rows[i].role != "verification")
@@ -295,6 +353,7 @@ pub fn pareto_front(rows: &[Row]) -> Vec<usize> {
             rows[i].integrated_sloshing,
             rows[i].peak_h_over_l,
             rows[i].baffle_volume_m3,
+            rows[i].peak_sloshing_force,
         ]
     };
     pts.iter()
@@ -333,10 +392,7 @@ mod tests {
             vars: Vars {
                 count: 1,
                 height: 0.5,
-                holes: 0,
-                hole_length: 0.0,
-                hole_height: 0.0,
-                hole_centre_height: 0.0,
+                ..Vars::default()
             },
             geometry: None,
             baffle_volume_m3: v,
@@ -344,6 +400,8 @@ mod tests {
             peak_tau: 0.0,
             rest_h_over_l: 0.1,
             integrated_sloshing: s,
+            peak_surface_over_l: p,
+            peak_sloshing_force: 0.0,
             objective: 0.0,
             status: "ok".into(),
             message: String::new(),

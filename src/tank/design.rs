@@ -43,25 +43,48 @@ fn default_gravity() -> f64 {
     9.81
 }
 
-/// Baffles: vertical plates standing on the floor, spanning the width, optionally perforated.
+/// Where a baffle is fixed.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum Mount {
+    /// standing on the floor, `height` up from it (default)
+    #[default]
+    Floor,
+    /// hanging from the lid, `height` down from it: the liquid passes through the gap of
+    /// H - height below it (a common fuel-tank layout)
+    Lid,
+}
+
+/// Baffles: vertical plates standing on the floor or hanging from the lid, spanning the width,
+/// optionally perforated.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct Baffles {
     /// number of baffles (0 = no baffle)
     pub count: usize,
-    /// x of each baffle's mid-plane (m); empty = equally spaced at k L/(count + 1)
+    /// x of each baffle's mid-plane (m); empty = placed by `spacing`
     pub positions: Vec<f64>,
-    /// height from the floor (m); the tank height makes a full-height baffle
+    /// spacing law when `positions` is empty: baffle k (1..=count) at x = L (k/(count + 1))^p;
+    /// p = 1 (default) spaces them equally, p < 1 crowds them towards the right wall (where
+    /// the liquid climbs), p > 1 towards the left
+    pub spacing: f64,
+    /// floor (default) or lid
+    pub mount: Mount,
+    /// plate height (m): from the floor, or down from the lid for `mount = "lid"`; the tank
+    /// height makes a full-height baffle
     pub height: f64,
     /// thickness along x (m)
     pub thickness: f64,
-    /// holes per baffle (0 = solid), equally spaced across the width at one centre height
+    /// holes per row of holes (0 = solid), equally spaced across the width
     pub holes: usize,
+    /// rows of holes (default 1), stacked up from `hole_centre_height` with one hole height of
+    /// plate between rows (centres 2 x hole_height apart)
+    pub hole_rows: usize,
     /// hole length along y (m)
     pub hole_length: f64,
     /// hole height along z (m)
     pub hole_height: f64,
-    /// height of the hole centres above the floor (m)
+    /// height of the centres of the lowest row of holes above the floor (m)
     pub hole_centre_height: f64,
 }
 
@@ -70,9 +93,12 @@ impl Default for Baffles {
         Baffles {
             count: 0,
             positions: Vec::new(),
+            spacing: 1.0,
+            mount: Mount::Floor,
             height: 0.0,
             thickness: 0.01,
             holes: 0,
+            hole_rows: 1,
             hole_length: 0.0,
             hole_height: 0.0,
             hole_centre_height: 0.0,
@@ -285,6 +311,21 @@ fn validate_solver(s: &crate::sph::options::SolverOptions) -> Result<(), DesignE
 /// The baffles' ranges against the tank (what depends on dx is the generator's).
 fn validate_baffles(b: &Baffles, t: &Tank) -> Result<(), DesignError> {
     positive("baffles.height", b.height)?;
+    if !(b.spacing.is_finite() && b.spacing >= 0.2 && b.spacing <= 5.0) {
+        return Err(DesignError::key(
+            "baffles.spacing",
+            format!(
+                "{} is not allowed: the exponent p of x = L (k/(count + 1))^p must lie in [0.2, 5]",
+                b.spacing
+            ),
+        ));
+    }
+    if b.holes > 0 && b.hole_rows == 0 {
+        return Err(DesignError::key(
+            "baffles.hole_rows",
+            "0 is not allowed with holes: give 1 or more rows".to_string(),
+        ));
+    }
     positive("baffles.thickness", b.thickness)?;
     if b.thickness >= t.length {
         return Err(DesignError::key(

@@ -16,7 +16,7 @@ use crate::io::input::DesignError;
 use crate::sph::options::BoundaryMethod;
 use crate::sph::particles::{group, Kind, Particles};
 use crate::sph::solver::{BodyForce, Diffusion, Domain, Plane, Repulsion, SimParams, Wall};
-use crate::tank::design::Design;
+use crate::tank::design::{Design, Mount};
 use nalgebra::SVector;
 use serde::{Deserialize, Serialize};
 
@@ -39,20 +39,30 @@ pub struct Realised {
     pub layers: usize,
     /// x of each baffle's mid-plane
     pub baffle_x: Vec<f64>,
-    /// baffle height
+    /// baffle (plate) height
     pub baffle_height: f64,
+    /// z of the baffles' lower edge: 0 on the floor, H - height for baffles hanging from the lid
+    #[serde(default)]
+    pub baffle_bottom: f64,
     /// baffle thickness
     pub baffle_thickness: f64,
-    /// holes per baffle
+    /// holes per row of holes
     pub holes: usize,
+    /// rows of holes
+    #[serde(default = "one")]
+    pub hole_rows: usize,
     /// hole length along y (3D)
     pub hole_length: f64,
     /// hole height along z (3D) or the 2D slot height
     pub hole_height: f64,
-    /// hole (or slot) centre height
+    /// centre height of the lowest row of holes (or slot)
     pub hole_centre_height: f64,
     /// total baffle volume (m^3; 2D: per the tank width)
     pub baffle_volume_m3: f64,
+}
+
+fn one() -> usize {
+    1
 }
 
 impl Realised {
@@ -312,12 +322,12 @@ impl Lattice {
 struct BaffleLayout {
     /// [c0, c1) lattice columns of each baffle along x
     columns: Vec<(i64, i64)>,
-    /// rows of baffle from the floor
-    baffle_rows: i64,
+    /// [k0, k1) lattice rows of the baffles along z
+    z_rows: (i64, i64),
     /// columns of each baffle (its thickness)
     thick: i64,
-    /// [r0, r1) rows of the holes
-    hole_rows: (i64, i64),
+    /// [r0, r1) rows of each row of holes, lowest first
+    hole_bands: Vec<(i64, i64)>,
     /// [c0, c1) columns of each hole along y (3D)
     hole_cols: Vec<(i64, i64)>,
     /// columns of a hole along y (3D)
@@ -355,22 +365,33 @@ impl BaffleLayout {
                 ),
             ));
         }
-        let baffle_rows = lat.z.rows_below(b.height);
-        if baffle_rows < 1 {
+        let z_rows = match b.mount {
+            Mount::Floor => (0, lat.z.rows_below(b.height)),
+            Mount::Lid => (lat.z.rows_below(design.tank.height - b.height), lat.z.n),
+        };
+        if z_rows.1 - z_rows.0 < 1 {
             return Err(refuse(
                 "baffles.height",
                 format!("{} m is below one particle row at dx = {dx} m", b.height),
             ));
         }
+        if b.mount == Mount::Lid && z_rows.0 < 1 {
+            return Err(refuse(
+                "baffles.height",
+                format!("{} m from the lid leaves no particle row of gap above the floor at dx = {dx} m: a baffle hanging from the lid needs a gap below it (or use mount = \"floor\")", b.height),
+            ));
+        }
         // equally spaced baffles are placed by their count and thickness; given ones by position
-        let where_key = if b.positions.is_empty() {
-            "baffles.count"
-        } else {
+        let where_key = if !b.positions.is_empty() {
             "baffles.positions"
+        } else if b.spacing != 1.0 {
+            "baffles.spacing"
+        } else {
+            "baffles.count"
         };
         for k in 0..b.count {
             let xc = if b.positions.is_empty() {
-                (k + 1) as f64 * design.tank.length / (b.count + 1) as f64
+                design.tank.length * ((k + 1) as f64 / (b.count + 1) as f64).powf(b.spacing)
             } else {
                 b.positions[k]
             };
@@ -392,20 +413,20 @@ impl BaffleLayout {
             self.columns.push((c0, c1));
         }
         self.thick = thick;
-        self.baffle_rows = baffle_rows;
+        self.z_rows = z_rows;
         Ok(())
     }
 
-    /// The rows of the holes (in 2D one slot of the same open area per width) and, in 3D, the
-    /// columns of each hole across the width.
+    /// The rows of each row of holes (in 2D one slot per row, of the same open area per width)
+    /// and, in 3D, the columns of each hole across the width.
     fn holes(&mut self, design: &Design, lat: &Lattice) -> Result<(), DesignError> {
         let (b, t) = (&design.baffles, &design.tank);
-        let (dx, three, baffle_rows) = (lat.dx, lat.three, self.baffle_rows);
+        let (dx, three, (z0, z1)) = (lat.dx, lat.three, self.z_rows);
         self.holes = b.holes;
         let (open_h, what) = if three {
             (b.hole_height, "baffles.hole_height")
         } else {
-            // 2D: the holes collapse into one horizontal slot with the same open area per
+            // 2D: a row of holes collapses into one horizontal slot with the same open area per
             // unit width as the 3D baffle, so 2D and 3D baffles pass the same flow area.
             (
                 b.holes as f64 * b.hole_length * b.hole_height / t.width,
@@ -429,18 +450,34 @@ impl BaffleLayout {
                 },
             ));
         }
-        let (r0, r1) = lat.z.centred(b.hole_centre_height, nh);
-        if r0 < 0 || r1 > baffle_rows {
-            return Err(refuse(
-                "baffles.hole_centre_height",
-                format!(
-                    "the hole rows {r0}..{r1} (z = {:.4} to {:.4} m) lie outside the baffle's rows 0..{baffle_rows} at dx = {dx} m",
-                    lat.z.face(r0),
-                    lat.z.face(r1)
-                ),
-            ));
+        for row in 0..b.hole_rows.max(1) {
+            let zc = b.hole_centre_height + 2.0 * row as f64 * b.hole_height;
+            let (r0, r1) = lat.z.centred(zc, nh);
+            let key = if row == 0 {
+                "baffles.hole_centre_height"
+            } else {
+                "baffles.hole_rows"
+            };
+            if r0 < z0 || r1 > z1 {
+                return Err(refuse(
+                    key,
+                    format!(
+                        "the rows {r0}..{r1} of hole row {row} (z = {:.4} to {:.4} m) lie outside the baffle's rows {z0}..{z1} at dx = {dx} m",
+                        lat.z.face(r0),
+                        lat.z.face(r1)
+                    ),
+                ));
+            }
+            if let Some(&(_, prev)) = self.hole_bands.last() {
+                if r0 <= prev {
+                    return Err(refuse(
+                        key,
+                        format!("hole rows {} and {row} touch at dx = {dx} m: leave at least one particle row of plate between them", row - 1),
+                    ));
+                }
+            }
+            self.hole_bands.push((r0, r1));
         }
-        self.hole_rows = (r0, r1);
         if three {
             self.hole_len_rows = rows(b.hole_length, lat.y.s_lo);
             if self.hole_len_rows < 1 {
@@ -476,14 +513,15 @@ impl BaffleLayout {
     }
 
     fn in_hole(&self, three: bool, j: i64, k: i64) -> bool {
-        if self.holes == 0 || k < self.hole_rows.0 || k >= self.hole_rows.1 {
+        if self.holes == 0 || !self.hole_bands.iter().any(|&(r0, r1)| k >= r0 && k < r1) {
             return false;
         }
         !three || self.hole_cols.iter().any(|&(c0, c1)| j >= c0 && j < c1)
     }
 
     fn baffle_at(&self, three: bool, i: i64, j: i64, k: i64) -> bool {
-        k < self.baffle_rows
+        k >= self.z_rows.0
+            && k < self.z_rows.1
             && self.columns.iter().any(|&(c0, c1)| i >= c0 && i < c1)
             && !self.in_hole(three, j, k)
     }
@@ -492,24 +530,26 @@ impl BaffleLayout {
     fn realise(&self, design: &Design, lat: &Lattice, dim: usize) -> Realised {
         let (b, t) = (&design.baffles, &design.tank);
         let three = lat.three;
-        let (hole_rows, hole_len_rows) = (self.hole_rows, self.hole_len_rows);
+        let hole_len_rows = self.hole_len_rows;
+        let first_band = self.hole_bands.first().copied().unwrap_or((0, 0));
+        let bands = self.hole_bands.len() as f64;
         let columns = &self.columns;
         let width = if three {
             lat.y.span((0, lat.y.n))
         } else {
             t.width
         };
-        let hole_h = lat.z.span(hole_rows);
+        let hole_h = lat.z.span(first_band);
         // holes are centred rows of equal width: each spans hole_len_rows columns of y
         let hole_len = hole_len_rows as f64 * lat.y.s_lo;
         let hole_area = if b.holes == 0 {
             0.0
         } else if three {
-            b.holes as f64 * hole_len * hole_h
+            bands * b.holes as f64 * hole_len * hole_h
         } else {
-            hole_h * width
+            bands * hole_h * width
         };
-        let baffle_height = lat.z.span((0, self.baffle_rows));
+        let baffle_height = lat.z.span(self.z_rows);
         let baffle_thickness = self.thick as f64 * lat.x.s_lo;
         let baffle_volume = b.count.min(columns.len()) as f64
             * baffle_thickness
@@ -527,11 +567,13 @@ impl BaffleLayout {
                 .map(|&(c0, c1)| 0.5 * (lat.x.face(c0) + lat.x.face(c1)))
                 .collect(),
             baffle_height,
+            baffle_bottom: lat.z.face(self.z_rows.0),
             baffle_thickness,
             holes: if b.count > 0 { b.holes } else { 0 },
+            hole_rows: self.hole_bands.len().max(1),
             hole_length: hole_len,
             hole_height: hole_h,
-            hole_centre_height: 0.5 * (lat.z.face(hole_rows.0) + lat.z.face(hole_rows.1)),
+            hole_centre_height: 0.5 * (lat.z.face(first_band.0) + lat.z.face(first_band.1)),
             baffle_volume_m3: baffle_volume,
         }
     }
@@ -691,6 +733,89 @@ dim = 3
 "#
         );
         Design::from_toml(&text, "t.toml").unwrap()
+    }
+
+    /// A baffle hanging from the lid leaves the gap below it to the liquid: no baffle particle
+    /// below its lower edge, whole rows above it up to the lid.
+    #[test]
+    fn hanging_baffle_leaves_a_gap_below() {
+        let d = design("[baffles]\ncount = 1\nheight = 0.11\nthickness = 0.01\nmount = \"lid\"");
+        let s = generate::<2>(&d).unwrap();
+        let r = &s.realised;
+        assert!(
+            (r.baffle_bottom + r.baffle_height - 0.14).abs() < 1e-12,
+            "{r:?}"
+        );
+        assert!(
+            (r.baffle_bottom - 0.03).abs() < 0.5 * 0.005,
+            "gap {}",
+            r.baffle_bottom
+        );
+        let z: Vec<f64> = (0..s.particles.len())
+            .filter(|&k| s.particles.group[k] == group::BAFFLE)
+            .map(|k| s.particles.pos[k][1])
+            .collect();
+        assert!(!z.is_empty());
+        assert!(z.iter().all(|&z| z > r.baffle_bottom && z < 0.14), "{z:?}");
+        // a hanging plate as tall as the tank leaves no gap: refused by its height
+        let full = design("[baffles]\ncount = 1\nheight = 0.14\nthickness = 0.01\nmount = \"lid\"");
+        assert_eq!(generate::<2>(&full).err().unwrap().key, "baffles.height");
+    }
+
+    /// The spacing law places baffle k at L (k/(n + 1))^p (snapped to the lattice).
+    #[test]
+    fn spacing_law_places_the_baffles() {
+        let d = design("[baffles]\ncount = 2\nheight = 0.05\nthickness = 0.01\nspacing = 0.5");
+        let r = generate::<2>(&d).unwrap().realised;
+        for (k, x) in r.baffle_x.iter().enumerate() {
+            let want = 0.37 * ((k + 1) as f64 / 3.0).powf(0.5);
+            assert!(
+                (x - want).abs() <= 0.5 * 0.005 + 1e-12,
+                "baffle {k} at {x}, law {want}"
+            );
+        }
+        let crowded =
+            design("[baffles]\ncount = 4\nheight = 0.05\nthickness = 0.02\nspacing = 0.2");
+        assert_eq!(
+            generate::<2>(&crowded).err().unwrap().key,
+            "baffles.spacing"
+        );
+    }
+
+    /// Rows of holes stack up with one hole height of plate between them; each row opens the
+    /// same area, and a row that leaves the plate is refused by `hole_rows`.
+    #[test]
+    fn hole_rows_stack_up_the_plate() {
+        let holes = |rows: usize| {
+            design(&format!("[baffles]\ncount = 1\nheight = 0.08\nthickness = 0.01\nholes = 2\nhole_length = 0.05\nhole_height = 0.01\nhole_centre_height = 0.015\nhole_rows = {rows}"))
+        };
+        let one = generate::<3>(&holes(1)).unwrap().realised;
+        let three = generate::<3>(&holes(3)).unwrap().realised;
+        assert_eq!(three.hole_rows, 3);
+        let open =
+            |r: &Realised| r.baffle_thickness * r.baffle_height * r.width - r.baffle_volume_m3;
+        assert!(
+            (open(&three) - 3.0 * open(&one)).abs() < 1e-12,
+            "{} vs {}",
+            open(&three),
+            open(&one)
+        );
+        let s = generate::<3>(&holes(3)).unwrap();
+        // the plate between rows: baffle particles at z = 0.025 (between rows 0 and 1) across a hole
+        let y_hole = 0.075; // centre of hole 0 of two across 0.30 m
+        let at = |z: f64| {
+            (0..s.particles.len()).any(|k| {
+                let p = s.particles.pos[k];
+                s.particles.group[k] == group::BAFFLE
+                    && (p[2] - z).abs() < 0.003
+                    && (p[1] - y_hole).abs() < 0.003
+            })
+        };
+        assert!(!at(0.015) && at(0.025) && !at(0.035) && !at(0.055) && at(0.07));
+        assert_eq!(
+            generate::<3>(&holes(5)).err().unwrap().key,
+            "baffles.hole_rows"
+        );
     }
 
     #[test]
