@@ -93,8 +93,48 @@ pub fn svg(s: &TankSketch, title: &str) -> String {
             }
         }
     }
-    // plan view: y down the page
     let p0 = y0 + 30.0;
+    plan_view(&mut o, s, p0, px, m);
+    let holes = if s.holes == 0 {
+        "solid".to_string()
+    } else if s.slot {
+        format!(
+            "{} row(s) of one {:.1} mm slot (2D)",
+            s.hole_rows,
+            1e3 * s.hole_height
+        )
+    } else {
+        format!(
+            "{} row(s) of {} holes {:.1} x {:.1} mm, lowest at z = {:.1} mm",
+            s.hole_rows,
+            s.holes,
+            1e3 * s.hole_length,
+            1e3 * s.hole_height,
+            1e3 * s.hole_centre
+        )
+    };
+    let _ = writeln!(
+        o,
+        r#"<text x="{m}" y="{:.1}" font-family="sans-serif" font-size="11">front (x-z) and plan (x-y) to scale; tank {:.0} x {:.0} x {:.0} mm; {} plate(s) {:.1} mm thick, z = {:.1} to {:.1} mm; {}</text>"#,
+        p0 + plan_h + 20.0,
+        1e3 * s.length,
+        1e3 * s.height,
+        1e3 * s.width,
+        s.baffle_x.len(),
+        1e3 * s.thickness,
+        1e3 * s.bottom,
+        1e3 * (s.bottom + s.plate_height),
+        escape(&holes)
+    );
+    let _ = writeln!(o, "</svg>");
+    o
+}
+
+/// The plan view (y down the page from `p0`): the tank outline, the plates across the width and
+/// where their holes open.
+fn plan_view(o: &mut String, s: &TankSketch, p0: f64, px: f64, m: f64) {
+    let plan_h = s.width * px;
+    let fx = |x: f64| m + x * px;
     let _ = writeln!(
         o,
         r#"<rect x="{m}" y="{p0:.1}" width="{:.1}" height="{plan_h:.1}" fill="none" stroke="black" stroke-width="1.5"/>"#,
@@ -129,39 +169,6 @@ pub fn svg(s: &TankSketch, title: &str) -> String {
             }
         }
     }
-    let holes = if s.holes == 0 {
-        "solid".to_string()
-    } else if s.slot {
-        format!(
-            "{} row(s) of one {:.1} mm slot (2D)",
-            s.hole_rows,
-            1e3 * s.hole_height
-        )
-    } else {
-        format!(
-            "{} row(s) of {} holes {:.1} x {:.1} mm, lowest at z = {:.1} mm",
-            s.hole_rows,
-            s.holes,
-            1e3 * s.hole_length,
-            1e3 * s.hole_height,
-            1e3 * s.hole_centre
-        )
-    };
-    let _ = writeln!(
-        o,
-        r#"<text x="{m}" y="{:.1}" font-family="sans-serif" font-size="11">front (x-z) and plan (x-y) to scale; tank {:.0} x {:.0} x {:.0} mm; {} plate(s) {:.1} mm thick, z = {:.1} to {:.1} mm; {}</text>"#,
-        p0 + plan_h + 20.0,
-        1e3 * s.length,
-        1e3 * s.height,
-        1e3 * s.width,
-        s.baffle_x.len(),
-        1e3 * s.thickness,
-        1e3 * s.bottom,
-        1e3 * (s.bottom + s.plate_height),
-        escape(&holes)
-    );
-    let _ = writeln!(o, "</svg>");
-    o
 }
 
 fn escape(t: &str) -> String {

@@ -270,6 +270,48 @@ impl SearchFile {
         self.validate_settings()
     }
 
+    /// The plate variables: a positive thickness, the spacing law's exponent, rows of holes, the
+    /// mounts.
+    fn validate_plates(&self) -> Result<(), DesignError> {
+        let sp = &self.space;
+        let t_min = sp.thickness.bounds().0;
+        if t_min <= 0.0 {
+            return Err(err(
+                "space.thickness",
+                format!("{} is not allowed: a positive thickness (m)", sp.thickness),
+            ));
+        }
+        let (p_min, p_max) = sp.spacing.bounds();
+        if p_min < 0.2 || p_max > 5.0 {
+            return Err(err(
+                "space.spacing",
+                format!(
+                    "{} is not allowed: the spacing exponent must lie in [0.2, 5]",
+                    sp.spacing
+                ),
+            ));
+        }
+        if sp.hole_rows.bounds().0 < 1.0 {
+            return Err(err(
+                "space.hole_rows",
+                format!("{} is not allowed: at least 1 row", sp.hole_rows),
+            ));
+        }
+        if sp.mount.is_empty()
+            || sp.mount.len() > 2
+            || (sp.mount.len() == 2 && sp.mount[0] == sp.mount[1])
+        {
+            return Err(err(
+                "space.mount",
+                format!(
+                    "{:?} is not allowed: give [\"floor\"], [\"lid\"] or [\"floor\", \"lid\"]",
+                    sp.mount
+                ),
+            ));
+        }
+        Ok(())
+    }
+
     /// The design space: ranges, integers, holes that fit, a thickness the resolutions resolve.
     fn validate_space(&self, base: &Design) -> Result<(), DesignError> {
         let sp = &self.space;
@@ -350,41 +392,8 @@ impl SearchFile {
                 ),
             ));
         }
-        let (t_min, t_max) = sp.thickness.bounds();
-        if t_min <= 0.0 {
-            return Err(err(
-                "space.thickness",
-                format!("{} is not allowed: a positive thickness (m)", sp.thickness),
-            ));
-        }
-        let (p_min, p_max) = sp.spacing.bounds();
-        if p_min < 0.2 || p_max > 5.0 {
-            return Err(err(
-                "space.spacing",
-                format!(
-                    "{} is not allowed: the spacing exponent must lie in [0.2, 5]",
-                    sp.spacing
-                ),
-            ));
-        }
-        if sp.hole_rows.bounds().0 < 1.0 {
-            return Err(err(
-                "space.hole_rows",
-                format!("{} is not allowed: at least 1 row", sp.hole_rows),
-            ));
-        }
-        if sp.mount.is_empty()
-            || sp.mount.len() > 2
-            || (sp.mount.len() == 2 && sp.mount[0] == sp.mount[1])
-        {
-            return Err(err(
-                "space.mount",
-                format!(
-                    "{:?} is not allowed: give [\"floor\"], [\"lid\"] or [\"floor\", \"lid\"]",
-                    sp.mount
-                ),
-            ));
-        }
+        self.validate_plates()?;
+        let t_max = sp.thickness.bounds().1;
         if sp.count.bounds().1 > 0.0 {
             for (key, r) in [
                 ("screening", self.screening),

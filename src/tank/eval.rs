@@ -542,18 +542,7 @@ fn run_dim<const D: usize>(design: &Design, opts: &RunOptions) -> Result<RunOutp
     let mut metrics = summary(&rec.samples, Some(&sim), failure.as_ref());
     metrics.profile = profile;
     metrics.baffles = loads.peaks();
-    metrics.faces = gauges
-        .faces
-        .iter()
-        .zip(&face_peak)
-        .map(|((name, g), &(h, tau))| FacePeak {
-            face: name.clone(),
-            x: g.face_x,
-            peak_height: h,
-            peak_over_l: h / geom.length,
-            peak_tau: tau,
-        })
-        .collect();
+    metrics.faces = face_peaks(&gauges, &face_peak, geom.length);
     Ok(RunOutput {
         metrics,
         samples: rec.samples,
@@ -565,6 +554,26 @@ fn run_dim<const D: usize>(design: &Design, opts: &RunOptions) -> Result<RunOutp
             loads.table()
         },
     })
+}
+
+/// Every face's peak height (m) and its tau, as the metrics report them.
+fn face_peaks<const D: usize>(
+    gauges: &Gauges<D>,
+    peaks: &[(f64, f64)],
+    length: f64,
+) -> Vec<FacePeak> {
+    gauges
+        .faces
+        .iter()
+        .zip(peaks)
+        .map(|((name, g), &(h, tau))| FacePeak {
+            face: name.clone(),
+            x: g.face_x,
+            peak_height: h,
+            peak_over_l: h / length,
+            peak_tau: tau,
+        })
+        .collect()
 }
 
 /// Counts, times and status of a run, for its metrics.
