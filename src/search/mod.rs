@@ -390,7 +390,7 @@ pub fn run_search(path: &Path, opts: &SearchOptions) -> Result<SearchResult, Sea
         best_verified: v.best,
         pareto: &pareto,
     };
-    report::write_report(out, &search, &ctx, base.tank.width).map_err(SearchError::Io)?;
+    report::write_report(out, &search, &ctx, &base).map_err(SearchError::Io)?;
     Ok(SearchResult {
         rows: ev.rows,
         best,

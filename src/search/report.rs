@@ -380,7 +380,7 @@ fn ranking(s: &mut String, x: &ReportInput) {
 /// The stage table (each verified design and reference at both stages, with the parts of
 /// the objective), the rank agreement between the stages, and the best verified design
 /// against the comparison designs.
-fn verification(s: &mut String, search: &SearchFile, x: &ReportInput) {
+fn verification(s: &mut String, search: &SearchFile, x: &ReportInput, accel_gravity: (f64, f64)) {
     let ReportInput {
         rows,
         verified,
@@ -440,6 +440,18 @@ fn verification(s: &mut String, search: &SearchFile, x: &ReportInput) {
             "\n**Best verified design: row {b} `{}`** (verification row {bv}, J {:.4}); `best.toml` and `best.vtk` are this design at the verification stage.",
             rows[b].design, rows[bv].objective
         );
+        let (a, g) = accel_gravity;
+        for &k in std::iter::once(&bv).chain(compare_verified.iter().map(|(_, cv)| cv)) {
+            if let Some((floor, holds)) = tilt_floor(&rows[k], a, g) {
+                let _ = writeln!(
+                    s,
+                    "\nSteady-tilt floor of `{}`'s last compartment: H/L = (h0 + (a/g) l_c/2)/L = {floor:.4}{} (its verified peak H/L {:.4}).",
+                    rows[k].design,
+                    if holds { "" } else { ", not a floor here: the liquid passes the last plate" },
+                    rows[k].peak_h_over_l
+                );
+            }
+        }
         for &(c, cv) in compare_verified {
             let _ = writeln!(
                 s,
@@ -459,6 +471,29 @@ fn verification(s: &mut String, search: &SearchFile, x: &ReportInput) {
             );
         }
     }
+}
+
+/// The steady tilt of the last compartment (between the last baffle and the right wall, of
+/// length l_c) as a floor for the right wall's peak: held at the felt acceleration a, the liquid
+/// of that compartment settles at slope a/g about its rest depth h0 (when the baffle is not
+/// overtopped), so h_right = h0 + (a/g) l_c/2; a transient can overshoot it but baffles that only
+/// shorten l_c cannot take the peak below it. None without baffles.
+fn tilt_floor(r: &Row, accel: f64, gravity: f64) -> Option<(f64, bool)> {
+    let g = r.geometry.as_ref()?;
+    let last = g.baffle_x.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    if !last.is_finite() {
+        return None;
+    }
+    let lc = g.length - (last + 0.5 * g.baffle_thickness);
+    let h = g.fill_height + accel / gravity * 0.5 * lc;
+    // the compartment holds its liquid only if the plate reaches above that surface (floor
+    // plates) or dips below the rest level (hanging plates)
+    let holds = if g.baffle_bottom > 0.0 {
+        g.baffle_bottom < g.fill_height - accel / gravity * 0.5 * lc
+    } else {
+        g.baffle_height > h
+    };
+    Some((h / g.length, holds))
 }
 
 /// Sketches of the best verified design and of the comparison designs (verification stage).
@@ -491,17 +526,82 @@ pub(super) fn write_report(
     out: &Path,
     search: &SearchFile,
     x: &ReportInput,
-    tank_width: f64,
+    base: &crate::tank::design::Design,
 ) -> Result<(), String> {
+    let tank_width = base.tank.width;
+    let accel_gravity = (base.excitation.acceleration, base.excitation.gravity);
     hl_figure(out, search, x)?;
     pareto_figure(out, x)?;
     let mut s = String::new();
     header(&mut s, search, x);
     convergence(out, &mut s, search, x.rows)?;
     ranking(&mut s, x);
-    verification(&mut s, search, x);
+    verification(&mut s, search, x, accel_gravity);
     sketches(out, &mut s, search, x, tank_width)?;
     let _ = writeln!(s, "\nFiles: `evaluations.csv` (every evaluation), `pareto.csv`, `best.toml` (run it with `sloshing-opt eval best.toml`), `best.vtk` (open in ParaView, colour by `pressure` or `velocity`, threshold `id`), `runs/NNNN.csv` (time series of row NNNN).");
     let p = out.join("report.md");
     write_atomic(&p, s.as_bytes()).map_err(|e| format!("{}: {e}", p.display()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::tank::design::Design;
+    use crate::tank::generator::realised;
+
+    fn row_of(baffles: &str) -> Row {
+        let d = Design::from_toml(
+            &format!("[tank]\nlength = 0.37\nheight = 0.14\nwidth = 0.30\nfill = 0.25\n[excitation]\nacceleration = 1.6\nduration = 1.0\nend_time = 1.0\n[resolution]\ndx = 0.005\ndim = 2\n[baffles]\n{baffles}"),
+            "t.toml",
+        )
+        .unwrap();
+        let g = realised(&d).unwrap();
+        Row {
+            role: "verification".into(),
+            design: "t".into(),
+            vars: Default::default(),
+            geometry: Some(g),
+            baffle_volume_m3: 0.0,
+            peak_h_over_l: 0.0,
+            peak_tau: 0.0,
+            rest_h_over_l: 0.0,
+            integrated_sloshing: 0.0,
+            peak_surface_over_l: 0.0,
+            peak_sloshing_force: 0.0,
+            objective: 0.0,
+            status: "ok".into(),
+            message: String::new(),
+            dx: 0.005,
+            dim: 2,
+            wall_seconds: 0.0,
+            key: String::new(),
+        }
+    }
+
+    /// The floor is the steady tilt of the last compartment: three equally spaced plates leave
+    /// L/4 - t/2 to the right wall; a plate lower than that surface does not hold it.
+    #[test]
+    fn tilt_floor_is_the_last_compartments_steady_tilt() {
+        let (floor, holds) = tilt_floor(
+            &row_of("count = 3\nheight = 0.07\nthickness = 0.01"),
+            1.6,
+            9.81,
+        )
+        .unwrap();
+        let lc = 0.37 - (0.75 * 0.37 + 0.005);
+        let want = (0.035 + 1.6 / 9.81 * 0.5 * lc) / 0.37;
+        assert!(
+            (floor - want).abs() < 0.5 * 0.005 / 0.37,
+            "{floor} vs {want}"
+        );
+        assert!(holds);
+        let (_, holds) = tilt_floor(
+            &row_of("count = 3\nheight = 0.03\nthickness = 0.01"),
+            1.6,
+            9.81,
+        )
+        .unwrap();
+        assert!(!holds, "a 30 mm plate is below the rest level of 35 mm");
+        assert!(tilt_floor(&row_of("count = 0"), 1.6, 9.81).is_none());
+    }
 }

@@ -14,7 +14,6 @@
 
 use crate::sph::neighbours::CellGrid;
 use crate::sph::particles::Kind;
-use crate::sph::solver::Plane;
 use nalgebra::SVector;
 use rayon::prelude::*;
 
@@ -47,14 +46,17 @@ pub struct PairLists {
 impl PairLists {
     /// Rebuild the lists of sorted particles `pos` (of kinds `kind`) on `grid`, just built for
     /// these positions, with list radius `radius`; `cell_has_fluid[c]` tells whether cell c holds
-    /// a fluid particle; `symmetry` are the symmetry planes.
+    /// a fluid particle; `mirror(k, x)` is the image of x across symmetry plane k of `planes`,
+    /// or None when x is at least `radius` from it.
+    #[allow(clippy::too_many_arguments)]
     pub fn build<const D: usize>(
         &mut self,
         grid: &CellGrid<D>,
         pos: &[SVector<f64, D>],
         kind: &[Kind],
         cell_has_fluid: &[bool],
-        symmetry: &[Plane<D>],
+        planes: usize,
+        mirror: impl Fn(usize, &SVector<f64, D>) -> Option<SVector<f64, D>> + Sync,
         radius: f64,
     ) {
         let n_slabs = grid.slab_count(radius);
@@ -82,11 +84,10 @@ impl PairLists {
                         list.partners.push(j as u32);
                     }
                 });
-                for (k, plane) in symmetry.iter().enumerate() {
-                    if plane.distance(&xi) >= radius {
+                for k in 0..planes {
+                    let Some(xm) = mirror(k, &xi) else {
                         continue;
-                    }
-                    let xm = plane.mirror_point(&xi);
+                    };
                     grid.for_each_neighbor(pos, &xm, radius, |j, _, _| {
                         if fluid_i || kind[j] == Kind::Fluid {
                             list.images.push((j as u32, k as u8));

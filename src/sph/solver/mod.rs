@@ -215,12 +215,14 @@ impl<const D: usize> Simulation<D> {
         for c in 0..ncell {
             self.cell_has_fluid[c] = p.kind[self.grid.cell_range(c)].contains(&Kind::Fluid);
         }
+        let sym = &self.params.symmetry;
         self.lists.build(
             &self.grid,
             &p.pos,
             &p.kind,
             &self.cell_has_fluid,
-            &self.params.symmetry,
+            sym.len(),
+            |k, x| (sym[k].distance(x) < radius).then(|| sym[k].mirror_point(x)),
             radius,
         );
         self.moved = 0.0;
