@@ -109,25 +109,19 @@ impl<const D: usize> Simulation<D> {
         Ok(())
     }
 
-    /// Heap bytes held by the particle arrays, scratch buffers and the grid (for the benchmark's
-    /// memory-per-particle figure).
+    /// Heap bytes held by the particle arrays, scratch buffers, the grid and the pair lists (for
+    /// the benchmark's memory-per-particle figure).
     pub fn heap_bytes(&self) -> usize {
         use std::mem::size_of;
         let v = size_of::<SVector<f64, D>>();
         let p = &self.particles;
-        (p.pos.capacity()
-            + p.vel.capacity()
-            + self.acc.capacity()
-            + self.vel_pred.capacity()
-            + self.scratch_v.capacity())
-            * v
+        (p.pos.capacity() + p.vel.capacity() + self.acc.capacity() + self.vel_pred.capacity()) * v
             + (p.rho.capacity()
                 + p.mass.capacity()
                 + self.drho.capacity()
                 + self.rho_pred.capacity()
                 + self.p_over_rho2.capacity()
-                + self.inv_rho.capacity()
-                + self.scratch_f.capacity())
+                + self.inv_rho.capacity())
                 * 8
             + (p.kind.capacity()
                 + self.scratch_k.capacity()

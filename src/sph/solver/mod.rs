@@ -105,8 +105,6 @@ pub struct Simulation<const D: usize> {
     /// per grid cell: does it hold a fluid particle (lets wall particles far from the liquid
     /// skip their neighbour loop)
     cell_has_fluid: Vec<bool>,
-    scratch_v: Vec<SVector<f64, D>>,
-    scratch_f: Vec<f64>,
     scratch_k: Vec<Kind>,
     scratch_u8: Vec<u8>,
     scratch_u32: Vec<u32>,
@@ -140,8 +138,6 @@ impl<const D: usize> Simulation<D> {
             p_over_rho2: vec![0.0; n],
             inv_rho: vec![0.0; n],
             cell_has_fluid: Vec::new(),
-            scratch_v: Vec::with_capacity(n),
-            scratch_f: Vec::with_capacity(n),
             scratch_k: Vec::with_capacity(n),
             scratch_u8: Vec::with_capacity(n),
             scratch_u32: Vec::with_capacity(n),
@@ -168,7 +164,8 @@ impl<const D: usize> Simulation<D> {
         )
     }
 
-    /// Sort the particles by cell and rebuild the grid (public for the benchmarks).
+    /// Sort the particles by cell and rebuild the grid and the pair lists (public for the
+    /// benchmarks). The predicted state is left stale: `predict` follows every sort.
     pub fn sort(&mut self) -> Result<(), Instability> {
         // slabs (the parallel work units of the force loop) across the liquid's longest extent
         let mut lo = [f64::INFINITY; D];
@@ -200,12 +197,14 @@ impl<const D: usize> Simulation<D> {
         let radius = self.list_radius();
         let perm = self.grid.perm();
         let p = &mut self.particles;
-        apply_perm(&mut p.pos, perm, &mut self.scratch_v);
-        apply_perm(&mut p.vel, perm, &mut self.scratch_v);
-        apply_perm(&mut self.acc, perm, &mut self.scratch_v);
-        apply_perm(&mut p.rho, perm, &mut self.scratch_f);
-        apply_perm(&mut p.mass, perm, &mut self.scratch_f);
-        apply_perm(&mut self.drho, perm, &mut self.scratch_f);
+        // the predicted state is recomputed after every sort (`predict`), so its arrays serve
+        // as the scratch of the permutation: no extra 4 D + 8 bytes per particle
+        apply_perm(&mut p.pos, perm, &mut self.vel_pred);
+        apply_perm(&mut p.vel, perm, &mut self.vel_pred);
+        apply_perm(&mut self.acc, perm, &mut self.vel_pred);
+        apply_perm(&mut p.rho, perm, &mut self.rho_pred);
+        apply_perm(&mut p.mass, perm, &mut self.rho_pred);
+        apply_perm(&mut self.drho, perm, &mut self.rho_pred);
         apply_perm(&mut p.kind, perm, &mut self.scratch_k);
         apply_perm(&mut p.group, perm, &mut self.scratch_u8);
         apply_perm(&mut p.id, perm, &mut self.scratch_u32);
