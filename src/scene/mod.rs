@@ -426,7 +426,8 @@ impl Scene {
                 "the scene has no particles: give [[kfile]], [[box]] or [[ball]] sources".into(),
             ));
         }
-        Ok(())
+        // the same ranges as in design files
+        crate::tank::design::validate_solver(&self.solver)
     }
 }
 
@@ -438,6 +439,19 @@ mod tests {
     fn scene(extra: &str) -> Result<Scene, String> {
         let text = format!("dim = 2\ndx = 0.01\nend_time = 0.1\n{extra}");
         toml::from_str::<Scene>(&text).map_err(|e| e.to_string())
+    }
+
+    /// `[solver]` keys of a scene have the ranges of design files.
+    #[test]
+    fn scene_solver_options_are_checked() {
+        let s = scene("[[box]]\nkind = \"fluid\"\nmin = [0.0, 0.0]\nmax = [0.1, 0.1]\n[solver]\nneighbour_skin = 2.0\n").unwrap();
+        let e = s.validate().unwrap_err();
+        assert_eq!(e.key, "solver.neighbour_skin", "{e:?}");
+        let s = scene(
+            "[[box]]\nkind = \"fluid\"\nmin = [0.0, 0.0]\nmax = [0.1, 0.1]\n[solver]\ncfl = 3.0\n",
+        )
+        .unwrap();
+        assert_eq!(s.validate().unwrap_err().key, "solver.cfl");
     }
 
     #[test]

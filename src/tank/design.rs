@@ -255,7 +255,7 @@ impl Design {
 }
 
 /// The solver options' ranges.
-fn validate_solver(s: &crate::sph::options::SolverOptions) -> Result<(), DesignError> {
+pub(crate) fn validate_solver(s: &crate::sph::options::SolverOptions) -> Result<(), DesignError> {
     positive("solver.h_ratio", s.h_ratio)?;
     finite_nonneg("solver.delta", s.delta)?;
     finite_nonneg("solver.alpha", s.alpha)?;
