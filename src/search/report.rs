@@ -557,24 +557,8 @@ mod tests {
         .unwrap();
         let g = realised(&d).unwrap();
         Row {
-            role: "verification".into(),
-            design: "t".into(),
-            vars: Default::default(),
             geometry: Some(g),
-            baffle_volume_m3: 0.0,
-            peak_h_over_l: 0.0,
-            peak_tau: 0.0,
-            rest_h_over_l: 0.0,
-            integrated_sloshing: 0.0,
-            peak_surface_over_l: 0.0,
-            peak_sloshing_force: 0.0,
-            objective: 0.0,
-            status: "ok".into(),
-            message: String::new(),
-            dx: 0.005,
-            dim: 2,
-            wall_seconds: 0.0,
-            key: String::new(),
+            ..Row::example()
         }
     }
 

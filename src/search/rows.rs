@@ -263,6 +263,33 @@ impl Row {
     }
 }
 
+#[cfg(test)]
+impl Row {
+    /// An ok 2D row at dx = 5 mm with every figure 0, for tests to fill in.
+    pub(crate) fn example() -> Row {
+        Row {
+            role: "verification".into(),
+            design: "x".into(),
+            vars: Vars::default(),
+            geometry: None,
+            baffle_volume_m3: 0.0,
+            peak_h_over_l: 0.0,
+            peak_tau: 0.0,
+            rest_h_over_l: 0.0,
+            integrated_sloshing: 0.0,
+            peak_surface_over_l: 0.0,
+            peak_sloshing_force: 0.0,
+            objective: 0.0,
+            status: "ok".into(),
+            message: String::new(),
+            dx: 0.005,
+            dim: 2,
+            wall_seconds: 0.0,
+            key: String::new(),
+        }
+    }
+}
+
 /// Write the rows `pick` (indices into `rows`) to `path` atomically.
 pub fn write_rows(
     path: &Path,
@@ -388,27 +415,17 @@ mod tests {
     fn pareto_keeps_non_dominated_rows() {
         let mk = |s: f64, p: f64, v: f64| Row {
             role: "candidate".into(),
-            design: "x".into(),
             vars: Vars {
                 count: 1,
                 height: 0.5,
                 ..Vars::default()
             },
-            geometry: None,
             baffle_volume_m3: v,
             peak_h_over_l: p,
-            peak_tau: 0.0,
             rest_h_over_l: 0.1,
             integrated_sloshing: s,
             peak_surface_over_l: p,
-            peak_sloshing_force: 0.0,
-            objective: 0.0,
-            status: "ok".into(),
-            message: String::new(),
-            dx: 0.005,
-            dim: 2,
-            wall_seconds: 0.0,
-            key: String::new(),
+            ..Row::example()
         };
         let rows = vec![
             mk(1.0, 0.2, 0.0),
