@@ -73,7 +73,7 @@ fn col(name: &str) -> usize {
 
 /// The columns of evaluations.csv, in order (checked against a written file by
 /// `killed_search_resumes_without_duplicates`).
-const COLUMNS: [&str; 36] = [
+const COLUMNS: [&str; 37] = [
     "index",
     "role",
     "design",
@@ -96,6 +96,7 @@ const COLUMNS: [&str; 36] = [
     "realised_hole_height",
     "realised_hole_centre_height",
     "baffle_volume_m3",
+    "final_volume_m3",
     "peak_h_over_l",
     "peak_tau",
     "rest_h_over_l",
@@ -301,4 +302,63 @@ fn nelder_mead_search_spends_its_budget() {
     assert!(ran.iter().any(|r| r[3] == "1") && ran.iter().any(|r| r[3] == "2"));
     let report = std::fs::read_to_string(out.join("report.md")).unwrap();
     assert!(report.contains("Ranked candidates") && report.contains("Verification"));
+}
+
+/// The swarm spends its share of the budget, the Nelder-Mead polish the rest with the swarm's
+/// best integer variables held, and the verification runs distinct designs.
+#[test]
+fn swarm_then_polish_spend_the_budget_and_verification_is_distinct() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = search_text("spacing = [0.6, 1.4]")
+        .replace("budget = 4", "budget = 7\npolish = 3")
+        .replace("verify_top = 2", "verify_top = 3");
+    let file = setup(dir.path(), &text);
+    let out = dir.path().join("polish");
+    let st = bin()
+        .arg("search")
+        .arg(&file)
+        .arg("--quiet")
+        .arg("--out")
+        .arg(&out)
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let rows = rows(&out.join("evaluations.csv"));
+    let cands: Vec<_> = rows
+        .iter()
+        .filter(|r| r[1] == "candidate" && r[col("status")] == "ok")
+        .collect();
+    assert_eq!(cands.len(), 7, "budget 7 spent");
+    let is_polish = |r: &&Vec<String>| r[col("message")].starts_with("polish");
+    let first_polish = cands.iter().position(is_polish).expect("polish rows");
+    assert!(
+        cands[first_polish..].iter().all(is_polish),
+        "polish rows come last"
+    );
+    assert!(
+        first_polish <= 4,
+        "the swarm spends at most budget - polish = 4"
+    );
+    let obj = |r: &Vec<String>| r[col("objective")].parse::<f64>().unwrap();
+    let best = cands[..first_polish]
+        .iter()
+        .min_by(|a, b| obj(a).total_cmp(&obj(b)))
+        .unwrap();
+    for r in &cands[first_polish..] {
+        assert_eq!(
+            r[col("count")],
+            best[col("count")],
+            "the polish holds the count"
+        );
+    }
+    let verified: Vec<_> = rows
+        .iter()
+        .filter(|r| r[1] == "verification" && r[2].starts_with("verify-"))
+        .map(|r| r[col("key")].clone())
+        .collect();
+    let distinct: std::collections::HashSet<_> = verified.iter().collect();
+    assert!(
+        !verified.is_empty() && distinct.len() == verified.len(),
+        "{verified:?}"
+    );
 }

@@ -433,5 +433,9 @@ fn eval_error(e: EvalError, design: &Path) -> i32 {
             eprintln!("error: writing results: {e}");
             EXIT_IO
         }
+        EvalError::TimeLimit(e) => {
+            eprintln!("error: {e}");
+            EXIT_UNSTABLE
+        }
     }
 }

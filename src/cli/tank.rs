@@ -39,6 +39,7 @@ pub(super) fn eval_cmd(args: &EvalArgs) -> i32 {
         } else {
             Progress::Auto
         },
+        time_limit: None,
     };
     match eval::evaluate(&design, &out_dir, &opts) {
         Ok(out) => {
@@ -67,8 +68,43 @@ pub(super) fn eval_cmd(args: &EvalArgs) -> i32 {
     }
 }
 
+/// `search`: in a feature build under `mpirun` with more than one rank, rank 0 runs the
+/// search and the other ranks run its simulations (`search::farm`); otherwise this process
+/// runs everything.
 pub(super) fn search_cmd(args: &SearchArgs) -> i32 {
-    use crate::search::{run_search, SearchError, SearchOptions};
+    #[cfg(feature = "mpi")]
+    {
+        use mpi::topology::Communicator;
+        let Some((universe, _)) = mpi::initialize_with_threading(mpi::Threading::Funneled) else {
+            eprintln!("error: MPI could not be initialised");
+            return EXIT_IO;
+        };
+        let world = universe.world();
+        if world.size() > 1 {
+            if world.rank() != 0 {
+                crate::search::farm::worker(&world);
+                return EXIT_OK;
+            }
+            let farm = crate::search::farm::Farm::new(&world);
+            let code = search_with(args, Some(Box::new(farm)));
+            if code == EXIT_IO {
+                // workers may be in the middle of a run: end the whole job
+                mpi::topology::Communicator::abort(&world, code);
+            }
+            crate::search::farm::stop_workers(&world);
+            return code;
+        }
+        search_with(args, None)
+    }
+    #[cfg(not(feature = "mpi"))]
+    search_with(args, None)
+}
+
+fn search_with(
+    args: &SearchArgs,
+    runner: Option<Box<dyn crate::search::runner::Runner + '_>>,
+) -> i32 {
+    use crate::search::{run_search_with, SearchError, SearchOptions};
     let out_dir = match &args.out {
         Some(o) => o.clone(),
         None => {
@@ -87,19 +123,28 @@ pub(super) fn search_cmd(args: &SearchArgs) -> i32 {
         resume: args.resume,
         quiet: args.quiet,
     };
-    match run_search(&args.file, &opts) {
+    match run_search_with(&args.file, &opts, runner) {
         Ok(r) => {
             if !args.quiet {
                 match r.best {
                     Some(b) => {
-                        let row = &r.rows[b];
+                        // the figures of the most faithful stage that ran the best design
+                        let (row, stage) = match r.best_verified {
+                            Some(v) => (&r.rows[v], "verified"),
+                            None => (&r.rows[b], "screening, not verified"),
+                        };
+                        let v = &r.rows[b].vars;
                         println!(
-                            "best: {} (count {}, height {:.3} H, holes {}), objective {:.4}, peak H/L {:.4}, integrated sloshing {:.4}, volume {:.3e} m^3",
-                            row.design, row.vars.count, row.vars.height, row.vars.holes, row.objective, row.peak_h_over_l, row.integrated_sloshing, row.baffle_volume_m3
+                            "best: {} (count {}, height {:.3} H, {:?}, holes {}), {stage} at dx = {} m, {}D: objective {:.4}, peak H/L {:.4}, integrated sloshing {:.4}, baffle volume {:.3e} m^3",
+                            r.rows[b].design, v.count, v.height, v.mount, v.holes, row.dx, row.dim, row.objective, row.peak_h_over_l, row.integrated_sloshing, row.baffle_volume_m3
                         );
                     }
                     None => println!("no candidate ran successfully"),
                 }
+                println!(
+                    "simulations run: {} (and {} finished runs of an interrupted session taken from pending/)",
+                    r.runs, r.from_pending
+                );
                 println!("report: {}", out_dir.join("report.md").display());
             }
             EXIT_OK

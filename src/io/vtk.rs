@@ -141,7 +141,18 @@ impl FrameSeries {
 }
 
 /// Write a legacy `.vtk` file (binary, or ASCII if `ascii`).
-pub fn write_legacy(mut vtk: Vtk, path: &Path, ascii: bool) -> std::io::Result<()> {
+pub fn write_legacy(vtk: Vtk, path: &Path, ascii: bool) -> std::io::Result<()> {
+    let bytes = legacy_encode(vtk, ascii)
+        .map_err(|e| std::io::Error::other(format!("{}: {e}", path.display())))?;
+    write_atomic(path, &bytes)
+}
+
+/// The bytes of a legacy binary `.vtk` file (what [`write_legacy`] writes).
+pub fn legacy_bytes(vtk: Vtk) -> Result<Vec<u8>, String> {
+    legacy_encode(vtk, false)
+}
+
+fn legacy_encode(mut vtk: Vtk, ascii: bool) -> Result<Vec<u8>, String> {
     vtk.version = Version::new((4, 2));
     vtk.byte_order = ByteOrder::BigEndian;
     // legacy vertices: "1 i" per cell
@@ -158,8 +169,8 @@ pub fn write_legacy(mut vtk: Vtk, path: &Path, ascii: bool) -> std::io::Result<(
             }
         }
     }
-    let err = |e: vtkio::Error| std::io::Error::other(format!("{}: {e:?}", path.display()));
-    let bytes = if ascii {
+    let err = |e: vtkio::Error| format!("{e:?}");
+    Ok(if ascii {
         let mut s = String::new();
         vtk.write_legacy_ascii(&mut s).map_err(err)?;
         s.into_bytes()
@@ -167,8 +178,7 @@ pub fn write_legacy(mut vtk: Vtk, path: &Path, ascii: bool) -> std::io::Result<(
         let mut buf = Vec::new();
         vtk.write_legacy(&mut buf).map_err(err)?;
         buf
-    };
-    write_atomic(path, &bytes)
+    })
 }
 
 /// Write a ParaView `.pvd` collection of (time, file name) frames.

@@ -3,11 +3,10 @@
 
 use super::file::{PeakAt, Res, SearchFile};
 use super::rows::{write_rows, Row, Vars};
+use super::runner::{Local, Measured, Runner, Task};
 use crate::io::input::DesignError;
-use crate::sph::run::Progress;
 use crate::tank::design::Design;
 use crate::tank::design::Mount;
-use crate::tank::eval::{run_design, EvalError, RunOptions, RunOutput};
 use crate::tank::generator::{realised, Realised};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::collections::HashMap;
@@ -54,28 +53,62 @@ pub(super) fn vars_of(d: &Design) -> Vars {
     }
 }
 
+/// The volume cap of a search: a design whose baffles, realised at the resolution `res` of the
+/// most faithful stage (the verification), hold more than `limit` m^3 is over it. Judging every
+/// stage by the verification's realisation keeps a plate that snaps thicker at the coarser
+/// verification dx from passing the screening under the cap and exceeding it as verified.
+#[derive(Clone, Copy, Debug)]
+pub struct Cap {
+    /// the most baffle volume allowed (m^3)
+    pub limit: f64,
+    /// the resolution at which the volume is judged
+    pub res: Res,
+}
+
+/// The baffle volume (m^3) of `d` realised at `res`, as the verification builds it (repaired to
+/// what that dx can build, without a cap); None when nothing can be built there.
+pub fn volume_at(d: &Design, res: Res) -> Option<f64> {
+    let mut d = d.clone();
+    d.resolution.dx = res.dx;
+    d.resolution.dim = res.dim;
+    match realised(&d) {
+        Ok(g) => Some(g.baffle_volume_m3),
+        Err(_) => repair(&d, None)
+            .ok()
+            .and_then(|(r, _)| realised(&r).ok())
+            .map(|g| g.baffle_volume_m3),
+    }
+}
+
 /// The nearest buildable design to `d` (the generator refused it, or it exceeds the volume cap
 /// `cap`), with what was changed, step by step: a baffle thinner than two particle layers is
 /// thickened to two; holes that cannot be resolved or placed lose their top row, then all holes;
 /// baffles that touch a wall or each other are removed one at a time (the rest re-spaced); a
 /// plate below one row is raised to one, a hanging plate that leaves no gap is shortened to
 /// leave one; a design over the volume cap is lowered to the cap (then loses a baffle if it
-/// still exceeds it). `Err` with the generator's message when no step applies.
-pub fn repair(d: &Design, cap: Option<f64>) -> Result<(Design, Vec<String>), DesignError> {
+/// still exceeds it; hanging baffles lose baffles first, down to one, then are shortened). `Err` with the generator's message when no step applies.
+pub fn repair(d: &Design, cap: Option<Cap>) -> Result<(Design, Vec<String>), DesignError> {
     let mut d = d.clone();
     let mut notes = Vec::new();
     let dx = d.resolution.dx;
     for _ in 0..24 {
         let result = realised(&d);
         let tank_height = d.tank.height;
-        let b = &mut d.baffles;
         match result {
             Ok(g) => {
-                let Some(c) = cap.filter(|&c| g.baffle_volume_m3 > c) else {
+                let judged = |c: &Cap| volume_at(&d, c.res).unwrap_or(g.baffle_volume_m3);
+                let Some((c, v)) = cap.map(|c| (c, judged(&c))).filter(|(c, v)| *v > c.limit)
+                else {
                     return Ok((d, notes));
                 };
-                let lowered = b.height * c / g.baffle_volume_m3 * 0.98;
-                if b.count > 0 && lowered >= 2.0 * dx {
+                let b = &mut d.baffles;
+                // in proportion, and by at least half a row of the judging dx, so a height that
+                // realises alike at that dx does not stall the repair
+                let lowered = (b.height * c.limit / v * 0.98).min(b.height - 0.5 * c.res.dx);
+                // a hanging plate shortened lifts its lower edge out of the liquid: hanging
+                // baffles lose one plate first, down to one
+                let shorten = b.mount == Mount::Floor || b.count == 1;
+                if shorten && b.count > 0 && lowered >= 2.0 * dx.max(c.res.dx) {
                     notes.push(format!(
                         "height {:.4} -> {lowered:.4} m for the volume cap",
                         b.height
@@ -90,64 +123,76 @@ pub fn repair(d: &Design, cap: Option<f64>) -> Result<(Design, Vec<String>), Des
                     b.count = b.count.saturating_sub(1);
                 }
             }
-            Err(e) => match e.key.as_str() {
-                "baffles.thickness" if b.thickness < 2.0 * dx => {
-                    notes.push(format!(
-                        "thickness {:.4} -> {:.4} m (two layers)",
-                        b.thickness,
-                        2.0 * dx
-                    ));
-                    b.thickness = 2.0 * dx;
-                }
-                "baffles.hole_height"
-                | "baffles.hole_length"
-                | "baffles.holes"
-                | "baffles.hole_centre_height"
-                | "baffles.hole_rows"
-                    if b.holes > 0 =>
-                {
-                    if b.hole_rows > 1 {
+            Err(e) => {
+                let b = &mut d.baffles;
+                match e.key.as_str() {
+                    "baffles.thickness" if b.thickness < 2.0 * dx => {
                         notes.push(format!(
-                            "hole rows {} -> {} ({})",
-                            b.hole_rows,
-                            b.hole_rows - 1,
-                            e.key
+                            "thickness {:.4} -> {:.4} m (two layers)",
+                            b.thickness,
+                            2.0 * dx
                         ));
-                        b.hole_rows -= 1;
-                    } else {
-                        notes.push(format!("holes removed ({})", e.key));
-                        b.holes = 0;
-                        b.hole_rows = 1;
+                        b.thickness = 2.0 * dx;
                     }
-                }
-                "baffles.count" | "baffles.spacing" if b.count > 0 => {
-                    notes.push(format!("count {} -> {} ({})", b.count, b.count - 1, e.key));
-                    b.count -= 1;
-                }
-                "baffles.height" if b.count > 0 => {
-                    let h = tank_height;
-                    let nh = match b.mount {
-                        Mount::Floor => b.height.max(dx),
-                        Mount::Lid if b.height > h - 1.5 * dx => h - 2.0 * dx,
-                        Mount::Lid => b.height.max(dx),
-                    };
-                    if (nh - b.height).abs() < 1e-12 {
-                        return Err(e);
+                    "baffles.hole_height"
+                    | "baffles.hole_length"
+                    | "baffles.holes"
+                    | "baffles.hole_centre_height"
+                    | "baffles.hole_rows"
+                        if b.holes > 0 =>
+                    {
+                        if b.hole_rows > 1 {
+                            notes.push(format!(
+                                "hole rows {} -> {} ({})",
+                                b.hole_rows,
+                                b.hole_rows - 1,
+                                e.key
+                            ));
+                            b.hole_rows -= 1;
+                        } else {
+                            notes.push(format!("holes removed ({})", e.key));
+                            b.holes = 0;
+                            b.hole_rows = 1;
+                        }
                     }
-                    notes.push(format!(
-                        "height {:.4} -> {nh:.4} m ({})",
-                        b.height, e.message
-                    ));
-                    b.height = nh;
+                    "baffles.count" | "baffles.spacing" if b.count > 0 => {
+                        notes.push(format!("count {} -> {} ({})", b.count, b.count - 1, e.key));
+                        b.count -= 1;
+                    }
+                    "baffles.height" if b.count > 0 => {
+                        let h = tank_height;
+                        let nh = match b.mount {
+                            Mount::Floor => b.height.max(dx),
+                            Mount::Lid if b.height > h - 1.5 * dx => h - 2.0 * dx,
+                            Mount::Lid => b.height.max(dx),
+                        };
+                        if (nh - b.height).abs() < 1e-12 {
+                            return Err(e);
+                        }
+                        notes.push(format!(
+                            "height {:.4} -> {nh:.4} m ({})",
+                            b.height, e.message
+                        ));
+                        b.height = nh;
+                    }
+                    _ => return Err(e),
                 }
-                _ => return Err(e),
-            },
+            }
         }
     }
     Err(DesignError::key(
         "baffles",
         "no buildable design found near the proposal".to_string(),
     ))
+}
+
+/// The cache key of a design at its own resolution (its realised geometry), or its variables
+/// when it cannot be built.
+pub(super) fn verification_key(d: &Design) -> String {
+    match realised(d) {
+        Ok(g) => geometry_key(d, &g),
+        Err(_) => format!("refused {:?}", vars_of(d)),
+    }
 }
 
 fn geometry_key(d: &Design, g: &Realised) -> String {
@@ -235,6 +280,14 @@ pub struct Evaluator<'a> {
     pub(super) limit: usize,
     /// a note for the row of the next evaluation (what the repair of a proposal changed)
     pub(super) note: Option<String>,
+    /// the phase that proposes the candidates, written first in their rows' messages
+    /// ("polish" for the Nelder-Mead polish); none for the swarm
+    pub(super) note_prefix: Option<&'static str>,
+    /// who runs the simulations (None: this process, one after another)
+    pub(super) runner: Option<Box<dyn Runner + 'a>>,
+    /// simulations handed to the runner in this session, and finished runs taken from
+    /// `pending/` (kept by an interrupted session)
+    pub(super) runs: (usize, usize),
 }
 
 impl<'a> Evaluator<'a> {
@@ -277,7 +330,18 @@ impl<'a> Evaluator<'a> {
             counted: Default::default(),
             limit: search.budget,
             note: None,
+            note_prefix: None,
+            runner: None,
+            runs: (0, 0),
         }
+    }
+
+    /// The volume cap, judged at the verification resolution.
+    pub(super) fn cap(&self) -> Option<Cap> {
+        self.search.objective.volume_cap.map(|limit| Cap {
+            limit,
+            res: self.search.verification,
+        })
     }
 
     /// The objective of a row's figures against the current reference (the no-baffle tank of
@@ -295,7 +359,7 @@ impl<'a> Evaluator<'a> {
             self.search.space.thickness.bounds().1 * self.base.tank.height * self.base.tank.width;
         let mut j = o.peak_weight * f.peak / f0.peak
             + o.sloshing_weight * f.sloshing / f0.sloshing
-            + o.volume_weight * r.baffle_volume_m3 / v1;
+            + o.volume_weight * r.final_volume_m3 / v1;
         if o.force_weight > 0.0 {
             j += o.force_weight * f.force / f0.force;
         }
@@ -331,60 +395,218 @@ impl<'a> Evaluator<'a> {
         })
     }
 
-    /// Evaluate one design (role: reference, candidate or verification); returns the row index.
-    /// Candidates beyond the budget return Err(BudgetExhausted).
+    /// Evaluate one design (role: reference, candidate or verification); returns the row index
+    /// and, when it ran, what the run measured. A candidate beyond the budget returns
+    /// `Err(EvalStop::Budget)`.
     pub(super) fn eval(
         &mut self,
         design: Design,
         role: &str,
         capture: bool,
-    ) -> Result<(usize, Option<RunOutput>), EvalStop> {
-        self.calls += 1;
+    ) -> Result<(usize, Option<Measured>), EvalStop> {
         let note = self.note.take();
-        let vars = vars_of(&design);
-        let class = if role == "verification" {
-            "verification"
-        } else {
-            "screening"
+        let job = Job {
+            design,
+            role: role.into(),
+            capture,
+            note,
         };
-        let geom = realised(&design);
-        let key = match &geom {
-            Ok(g) => geometry_key(&design, g),
-            Err(_) => format!(
-                "refused {:?} {}d dx={}",
-                vars, design.resolution.dim, design.resolution.dx
-            ),
-        };
-        let ckey = format!("{class}|{key}");
-        let cached = self.cache.get(&ckey).copied();
-        if let Some(i) = cached {
-            // a candidate found in evaluations.csv of an interrupted run counts toward the budget
-            // as it did in that run, so a resumed search takes the same path
-            if self.rows[i].role == "candidate"
-                && self.rows[i].status != "refused"
-                && self.counted.insert(i)
-            {
-                self.candidates_done += 1;
-                if let Some(b) = &self.bar {
-                    // resumed work took no time: keep it out of the bar's rate
-                    b.set_position(self.candidates_done as u64);
-                    b.reset_eta();
+        let mut out = self.eval_batch(vec![job])?;
+        out.pop()
+            .ok_or_else(|| EvalStop::Error("an empty batch result".into()))
+    }
+
+    /// Evaluate a batch of designs (a swarm generation, the references, the verification set):
+    /// every design that needs a run goes to the runner at once (the ranks of an MPI job run
+    /// them side by side), and the rows are stored in the batch's order whatever the order in
+    /// which the runs finish, so `evaluations.csv` is the same with any number of ranks. A
+    /// finished run waiting for an earlier one is kept in `pending/` until its row is written,
+    /// so an interrupted search loses only the runs in flight. Candidates beyond the budget
+    /// are not run: the rows before them are stored, then `Err(EvalStop::Budget)`.
+    pub(super) fn eval_batch(
+        &mut self,
+        jobs: Vec<Job>,
+    ) -> Result<Vec<(usize, Option<Measured>)>, EvalStop> {
+        let (plans, over_budget) = self.plan(jobs);
+        let mut tasks = Vec::new();
+        let mut batch_of = Vec::new();
+        let mut results: Vec<Option<Result<Measured, String>>> = vec![None; plans.len()];
+        for (k, p) in plans.iter().enumerate() {
+            let Some(task) = &p.task else { continue };
+            match self.pending(&p.ckey) {
+                Some(m) if p.cached.is_none() => {
+                    self.runs.1 += 1;
+                    results[k] = Some(Ok(m));
+                }
+                _ => {
+                    self.runs.0 += 1;
+                    batch_of.push(k);
+                    tasks.push(task.clone());
                 }
             }
-            let ok = self.rows[i].status == "ok";
-            // a deleted runs/NNNN.csv is run again (the run is deterministic)
-            let series_lost = ok && !self.series_path(i).exists();
-            let recapture = capture && ok;
-            if !recapture && !series_lost {
-                return Ok((i, None));
+        }
+        let mut stored = Vec::with_capacity(plans.len());
+        let mut runner = self.runner.take();
+        let mut next = 0;
+        let outcome = {
+            let mut done = |t: usize, r: Result<Measured, String>| -> Result<(), String> {
+                let k = batch_of[t];
+                if let Ok(m) = &r {
+                    if plans[k].cached.is_none() {
+                        self.keep_pending(&plans[k].ckey, m)?;
+                    }
+                }
+                results[k] = Some(r);
+                self.store_ready(&plans, &mut results, &mut next, &mut stored)
+                    .map_err(EvalStop::into_message)
+            };
+            match runner.as_mut() {
+                Some(run) => run.run(&tasks, &mut done),
+                None => Local.run(&tasks, &mut done),
+            }
+        };
+        self.runner = runner;
+        // an empty pending/ goes (remove_dir leaves one that still holds a run)
+        let _ = std::fs::remove_dir(self.out_dir.join("pending"));
+        outcome.map_err(EvalStop::Error)?;
+        self.store_ready(&plans, &mut results, &mut next, &mut stored)?;
+        if over_budget {
+            return Err(EvalStop::Budget);
+        }
+        Ok(stored)
+    }
+
+    /// What each job of a batch needs, in order: a row already there (`cached`, re-run when a
+    /// snapshot is asked for or its time series was deleted), a repeat of an earlier job, a
+    /// refusal, or a run. Stops at the first candidate beyond the budget (`true`).
+    fn plan(&mut self, jobs: Vec<Job>) -> (Vec<Plan>, bool) {
+        let mut plans: Vec<Plan> = Vec::new();
+        let mut new_runs = 0;
+        for job in jobs {
+            self.calls += 1;
+            let class = if job.role == "verification" {
+                "verification"
+            } else {
+                "screening"
+            };
+            let geom = realised(&job.design);
+            let key = match &geom {
+                Ok(g) => geometry_key(&job.design, g),
+                Err(_) => format!(
+                    "refused {:?} {}d dx={}",
+                    vars_of(&job.design),
+                    job.design.resolution.dim,
+                    job.design.resolution.dx
+                ),
+            };
+            let ckey = format!("{class}|{key}");
+            let plan = |cached, same_as, row, task| Plan {
+                ckey: ckey.clone(),
+                cached,
+                same_as,
+                row,
+                task,
+            };
+            // a repeat inside the batch is the earlier job's row
+            if let Some(k) = plans
+                .iter()
+                .position(|p| p.ckey == ckey && p.cached.is_none() && p.same_as.is_none())
+            {
+                plans.push(plan(None, Some(k), None, None));
+                continue;
+            }
+            if let Some(i) = self.cache.get(&ckey).copied() {
+                self.count_resumed(i);
+                let ok = self.rows[i].status == "ok";
+                // a deleted runs/NNNN.csv is run again (the run is deterministic)
+                let rerun = ok && (job.capture || !self.series_path(i).exists());
+                let task = rerun.then(|| self.task(&job.design, job.capture));
+                plans.push(plan(Some(i), None, None, task));
+                continue;
+            }
+            let mut row = self.new_row(&job.design, &job.role, &geom, key);
+            let refused = match &geom {
+                Err(e) => Some(e.message.clone()),
+                Ok(_)
+                    if job.role == "candidate"
+                        && self.cap().is_some_and(|c| row.final_volume_m3 > c.limit) =>
+                {
+                    Some(format!(
+                        "baffle volume {:.3e} m^3 (realised at the verification dx) exceeds objective.volume_cap {:.3e} m^3",
+                        row.final_volume_m3,
+                        self.search.objective.volume_cap.unwrap_or(0.0)
+                    ))
+                }
+                Ok(_) => None,
+            };
+            let prefix = self.note_prefix.filter(|_| job.role == "candidate");
+            row.message = join(prefix.unwrap_or(""), job.note.as_deref().unwrap_or(""));
+            let task = match refused {
+                Some(m) => {
+                    row.message = join(&row.message, &m);
+                    None
+                }
+                None => {
+                    if job.role == "candidate" {
+                        if self.candidates_done + new_runs >= self.limit.min(self.search.budget) {
+                            return (plans, true);
+                        }
+                        new_runs += 1;
+                    }
+                    Some(self.task(&job.design, job.capture))
+                }
+            };
+            plans.push(plan(None, None, Some(row), task));
+        }
+        (plans, false)
+    }
+
+    /// A candidate found in evaluations.csv of an interrupted run counts toward the budget as
+    /// it did in that run, so a resumed search takes the same path.
+    fn count_resumed(&mut self, i: usize) {
+        if self.rows[i].role == "candidate"
+            && self.rows[i].status != "refused"
+            && self.counted.insert(i)
+        {
+            self.candidates_done += 1;
+            if let Some(b) = &self.bar {
+                // resumed work took no time: keep it out of the bar's rate
+                b.set_position(self.candidates_done as u64);
+                b.reset_eta();
             }
         }
-        let mut row = Row {
+    }
+
+    fn task(&self, design: &Design, capture: bool) -> Task {
+        Task {
+            design: design.clone(),
+            capture,
+            time_limit: self.search.time_limit,
+        }
+    }
+
+    /// A row of a design before it runs (status refused until a run fills it).
+    fn new_row(
+        &self,
+        design: &Design,
+        role: &str,
+        geom: &Result<Realised, DesignError>,
+        key: String,
+    ) -> Row {
+        let v = &self.search.verification;
+        Row {
             role: role.into(),
             design: design.name.clone(),
-            vars,
+            vars: vars_of(design),
             geometry: geom.as_ref().ok().cloned(),
             baffle_volume_m3: geom.as_ref().map(|g| g.baffle_volume_m3).unwrap_or(0.0),
+            final_volume_m3: match geom {
+                Ok(g) if design.resolution.dx == v.dx && design.resolution.dim == v.dim => {
+                    g.baffle_volume_m3
+                }
+                Ok(g) => volume_at(design, *v).unwrap_or(g.baffle_volume_m3),
+                Err(_) => 0.0,
+            },
             peak_h_over_l: f64::NAN,
             peak_tau: f64::NAN,
             rest_h_over_l: f64::NAN,
@@ -397,78 +619,63 @@ impl<'a> Evaluator<'a> {
             dx: design.resolution.dx,
             dim: design.resolution.dim,
             wall_seconds: 0.0,
-            key: key.clone(),
-        };
-        let mut output = None;
-        match &geom {
-            Err(e) => row.message = e.message.clone(),
-            Ok(g)
-                if role == "candidate"
-                    && self
-                        .search
-                        .objective
-                        .volume_cap
-                        .is_some_and(|c| g.baffle_volume_m3 > c) =>
-            {
-                row.message = format!(
-                    "baffle volume {:.3e} m^3 exceeds objective.volume_cap {:.3e} m^3",
-                    g.baffle_volume_m3,
-                    self.search.objective.volume_cap.unwrap_or(0.0)
-                );
-            }
-            Ok(_) => {
-                if role == "candidate"
-                    && cached.is_none()
-                    && self.candidates_done >= self.limit.min(self.search.budget)
-                {
-                    return Err(EvalStop::Budget);
-                }
-                output = self.measure(&design, capture, &mut row)?;
-            }
+            key,
         }
-        if let Some(n) = note {
-            row.message = if row.message.is_empty() {
-                n
-            } else {
-                format!("{n}; {}", row.message)
-            };
-        }
-        if let Some(i) = cached {
-            // re-run to capture the peak snapshot or to restore a deleted time series: the
-            // recorded row is kept
-            if let Some(out) = &output {
-                if !self.series_path(i).exists() {
-                    self.write_series(i, out)?;
-                }
-            }
-            return Ok((i, output));
-        }
-        let idx = self.store(row, role, ckey, output.as_ref())?;
-        Ok((idx, output))
     }
 
-    /// Run a design that passed the checks and fill its row with the metrics and objective.
-    fn measure(
-        &self,
-        design: &Design,
-        capture: bool,
-        row: &mut Row,
-    ) -> Result<Option<RunOutput>, EvalStop> {
-        let opts = RunOptions {
-            capture_peak: capture,
-            progress: Progress::Quiet,
-            ..RunOptions::default()
-        };
-        let out = match run_design(design, &opts) {
-            Ok(out) => out,
-            // refused by a check that needs the particles (the ceiling of steps): a refused row
-            Err(EvalError::Design(e)) => {
-                row.message = e.message;
-                return Ok(None);
-            }
-            Err(e) => return Err(EvalStop::Error(e.to_string())),
-        };
-        let m = &out.metrics;
+    /// Store the plans from `next` on whose results are in, in the batch's order.
+    fn store_ready(
+        &mut self,
+        plans: &[Plan],
+        results: &mut [Option<Result<Measured, String>>],
+        next: &mut usize,
+        stored: &mut Vec<(usize, Option<Measured>)>,
+    ) -> Result<(), EvalStop> {
+        while *next < plans.len() {
+            let k = *next;
+            let p = &plans[k];
+            let result = match (&p.task, results[k].take()) {
+                (Some(_), None) => return Ok(()), // still running
+                (_, Some(Err(e))) => return Err(EvalStop::Error(e)),
+                (_, Some(Ok(m))) => Some(m),
+                (None, None) => None,
+            };
+            let entry = if let Some(j) = p.same_as {
+                (stored[j].0, None)
+            } else if let Some(i) = p.cached {
+                // re-run to capture the peak snapshot or to restore a deleted time series:
+                // the recorded row is kept
+                if let Some(m) = &result {
+                    if m.refused.is_none() && !self.series_path(i).exists() {
+                        self.write_series(i, m)?;
+                    }
+                }
+                (i, result)
+            } else {
+                let mut row = p
+                    .row
+                    .clone()
+                    .ok_or_else(|| EvalStop::Error("a new row without a plan".into()))?;
+                if let Some(m) = &result {
+                    self.fill(&mut row, m);
+                }
+                let idx = self.store(row, p.ckey.clone(), result.as_ref())?;
+                self.drop_pending(&p.ckey);
+                (idx, result)
+            };
+            stored.push(entry);
+            *next += 1;
+        }
+        Ok(())
+    }
+
+    /// Fill a row with what its run measured: the figures, the status and the objective.
+    fn fill(&self, row: &mut Row, m: &Measured) {
+        if let Some(r) = &m.refused {
+            // refused by a check that needs the particles (the ceiling of steps)
+            row.message = join(&row.message, r);
+            return;
+        }
         row.peak_h_over_l = m.peak_h_over_l;
         row.peak_tau = m.peak_tau;
         row.rest_h_over_l = m.rest_h_over_l;
@@ -478,12 +685,39 @@ impl<'a> Evaluator<'a> {
         row.wall_seconds = m.wall_seconds;
         if let Some(f) = &m.failure {
             row.status = "failed".into();
-            row.message = f.clone();
+            row.message = join(&row.message, f);
         } else {
             row.status = "ok".into();
             row.objective = self.objective(row);
         }
-        Ok(Some(out))
+    }
+
+    /// `pending/<hash>.json`: a finished run whose row waits for an earlier run of its batch.
+    fn pending_path(&self, ckey: &str) -> PathBuf {
+        self.out_dir
+            .join("pending")
+            .join(format!("{}.json", super::fnv1a(ckey)))
+    }
+
+    /// The finished run of `ckey` kept by an interrupted search, if any.
+    fn pending(&self, ckey: &str) -> Option<Measured> {
+        let text = std::fs::read_to_string(self.pending_path(ckey)).ok()?;
+        let (key, m): (String, Measured) = serde_json::from_str(&text).ok()?;
+        (key == ckey).then_some(m)
+    }
+
+    fn keep_pending(&self, ckey: &str, m: &Measured) -> Result<(), String> {
+        let p = self.pending_path(ckey);
+        if let Some(dir) = p.parent() {
+            std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+        }
+        let text = serde_json::to_string(&(ckey, m)).map_err(|e| e.to_string())?;
+        crate::io::atomic::write_atomic(&p, text.as_bytes())
+            .map_err(|e| format!("{}: {e}", p.display()))
+    }
+
+    fn drop_pending(&self, ckey: &str) {
+        let _ = std::fs::remove_file(self.pending_path(ckey));
     }
 
     /// `runs/NNNN.csv` of row `idx`.
@@ -492,12 +726,12 @@ impl<'a> Evaluator<'a> {
     }
 
     /// Write the time series of row `idx`.
-    fn write_series(&self, idx: usize, out: &RunOutput) -> Result<(), EvalStop> {
+    fn write_series(&self, idx: usize, m: &Measured) -> Result<(), EvalStop> {
         let dir = self.out_dir.join("runs");
         std::fs::create_dir_all(&dir)
             .map_err(|e| EvalStop::Error(format!("{}: {e}", dir.display())))?;
         let p = self.series_path(idx);
-        crate::io::csv::write(&p, &out.samples)
+        crate::io::atomic::write_atomic(&p, m.series_csv.as_bytes())
             .map_err(|e| EvalStop::Error(format!("{}: {e}", p.display())))
     }
 
@@ -505,18 +739,22 @@ impl<'a> Evaluator<'a> {
     fn store(
         &mut self,
         row: Row,
-        role: &str,
         ckey: String,
-        output: Option<&RunOutput>,
+        output: Option<&Measured>,
     ) -> Result<usize, EvalStop> {
         let idx = self.rows.len();
-        if role == "candidate" && row.status != "refused" {
+        let mut row = row;
+        if row.role == "candidate" {
+            // a candidate is named by its row
+            row.design = format!("candidate-{idx}");
+        }
+        if row.role == "candidate" && row.status != "refused" {
             self.candidates_done += 1;
             self.ran_session += 1;
             self.counted.insert(idx);
         }
-        if let Some(out) = output {
-            self.write_series(idx, out)?;
+        if let Some(m) = output.filter(|m| m.refused.is_none() && !m.series_csv.is_empty()) {
+            self.write_series(idx, m)?;
         }
         self.rows.push(row);
         self.cache.insert(ckey, idx);
@@ -577,9 +815,52 @@ impl Row {
     }
 }
 
+/// One design to evaluate in a batch.
+pub(super) struct Job {
+    pub design: Design,
+    /// reference, candidate or verification
+    pub role: String,
+    /// keep the particles at the peak
+    pub capture: bool,
+    /// what the repair of the proposal changed, for its row
+    pub note: Option<String>,
+}
+
+/// What a job of a batch needs.
+struct Plan {
+    /// its cache key (class | realised geometry)
+    ckey: String,
+    /// the row it already has
+    cached: Option<usize>,
+    /// a repeat of an earlier job of the batch (its position)
+    same_as: Option<usize>,
+    /// its new row, before the run
+    row: Option<Row>,
+    /// the run it needs
+    task: Option<Task>,
+}
+
+/// `a; b`, or whichever is not empty.
+fn join(a: &str, b: &str) -> String {
+    match (a.is_empty(), b.is_empty()) {
+        (true, _) => b.to_string(),
+        (_, true) => a.to_string(),
+        _ => format!("{a}; {b}"),
+    }
+}
+
 pub(super) enum EvalStop {
     Budget,
     Error(String),
+}
+
+impl EvalStop {
+    fn into_message(self) -> String {
+        match self {
+            EvalStop::Budget => "evaluation budget exhausted".into(),
+            EvalStop::Error(s) => s,
+        }
+    }
 }
 
 #[cfg(test)]
@@ -616,11 +897,87 @@ mod tests {
         // over the volume cap: lowered to it
         let tall = design("count = 1\nheight = 0.14\nthickness = 0.01");
         let v = realised(&tall).unwrap().baffle_volume_m3;
-        let (d, notes) = repair(&tall, Some(0.5 * v)).unwrap();
+        let own = Res { dx: 0.005, dim: 2 };
+        let cap = Cap {
+            limit: 0.5 * v,
+            res: own,
+        };
+        let (d, notes) = repair(&tall, Some(cap)).unwrap();
         let r = realised(&d).unwrap();
         assert!(
             r.baffle_volume_m3 <= 0.5 * v && r.baffle_volume_m3 > 0.3 * v,
             "{notes:?}"
         );
+    }
+
+    /// The cap is judged where the verification builds the design: a 7.5 mm plate is three
+    /// layers at 2.5 mm and two (10 mm) at 5 mm, so a screening design at the cap as screened
+    /// would be a third over it as verified; the repair lowers it until its 5 mm 3D
+    /// realisation fits.
+    #[test]
+    fn volume_cap_is_judged_at_the_verification_resolution() {
+        let mut d = design(
+            "count = 3
+height = 0.06
+thickness = 0.0075",
+        );
+        d.resolution.dx = 0.0025;
+        let screened = realised(&d).unwrap();
+        assert!((screened.baffle_thickness - 0.0075).abs() < 1e-12);
+        let verification = Res { dx: 0.005, dim: 3 };
+        let as_verified = volume_at(&d, verification).unwrap();
+        assert!(
+            as_verified > 1.25 * screened.baffle_volume_m3,
+            "{as_verified} vs {screened:?}"
+        );
+        let limit = screened.baffle_volume_m3 * 1.001;
+        // judged at the screening dx the design passes untouched ...
+        let (same, notes) = repair(
+            &d,
+            Some(Cap {
+                limit,
+                res: Res { dx: 0.0025, dim: 2 },
+            }),
+        )
+        .unwrap();
+        assert!(notes.is_empty() && same == d, "{notes:?}");
+        // ... judged at the verification dx it is lowered until it fits there
+        let (r, notes) = repair(
+            &d,
+            Some(Cap {
+                limit,
+                res: verification,
+            }),
+        )
+        .unwrap();
+        assert!(notes.iter().any(|n| n.contains("volume cap")), "{notes:?}");
+        assert!(
+            r.baffles.height < d.baffles.height && r.baffles.count == 3,
+            "{r:?}"
+        );
+        let v = volume_at(&r, verification).unwrap();
+        assert!(v <= limit && v > 0.6 * limit, "{v} vs cap {limit}");
+        assert!(realised(&r).is_ok());
+    }
+
+    /// `realised` (no particles) gives the geometry that generating the particles gives.
+    #[test]
+    fn realised_geometry_equals_the_generated_one() {
+        let mut d = design(
+            "count = 3
+height = 0.0555
+thickness = 0.00925
+holes = 3
+hole_length = 0.0185
+hole_height = 0.00925
+hole_centre_height = 0.0175",
+        );
+        d.resolution.dim = 3;
+        let g3 = crate::tank::generator::generate::<3>(&d).unwrap().realised;
+        assert_eq!(realised(&d).unwrap(), g3);
+        d.resolution.dim = 2;
+        d.resolution.dx = 0.003;
+        let g2 = crate::tank::generator::generate::<2>(&d).unwrap().realised;
+        assert_eq!(realised(&d).unwrap(), g2);
     }
 }

@@ -126,10 +126,11 @@ pub struct Objective {
     pub sloshing_weight: f64,
     /// weight of the baffle volume relative to one solid full-height baffle; default 0
     pub volume_weight: f64,
-    /// candidates with more baffle volume (m^3) are refused before running; default none
+    /// candidates with more baffle volume (m^3), realised at the verification resolution, are
+    /// lowered to it before running; default none
     pub volume_cap: Option<f64>,
     /// alternatively: cap the volume at that of this design (path relative to the search file)
-    /// realised at the screening resolution; default none
+    /// realised at the verification resolution; default none
     pub volume_cap_design: Option<PathBuf>,
     /// objective of refused and failed candidates; default 10
     pub penalty: f64,
@@ -183,6 +184,14 @@ pub struct SearchFile {
     /// swarm size; default 6
     #[serde(default = "default_swarm")]
     pub swarm_size: usize,
+    /// particle swarm: candidates of the budget kept for a Nelder-Mead polish of the swarm's
+    /// best design over its continuous variables (its integer variables held); default 0
+    #[serde(default)]
+    pub polish: usize,
+    /// wall seconds after which a run is stopped and recorded as failed (the search goes on);
+    /// default none
+    #[serde(default)]
+    pub time_limit: Option<f64>,
     /// how many of the best candidates are re-run at the verification resolution; default 3
     #[serde(default = "default_top")]
     pub verify_top: usize,
@@ -230,13 +239,15 @@ impl SearchFile {
             }
             let dir = path.parent().unwrap_or(Path::new("."));
             let mut d = Design::from_file(&dir.join(&p))?;
-            d.resolution.dx = s.screening.dx;
-            d.resolution.dim = s.screening.dim;
+            // judged where the search judges every candidate's volume: at the verification
+            // resolution, the geometry the verified design will have
+            d.resolution.dx = s.verification.dx;
+            d.resolution.dim = s.verification.dim;
             let g = realised(&d).map_err(|e| {
                 err(
                     "objective.volume_cap_design",
                     format!(
-                        "{} cannot be realised at the screening resolution: {}",
+                        "{} cannot be realised at the verification resolution: {}",
                         p.display(),
                         e.message
                     ),
@@ -439,6 +450,23 @@ impl SearchFile {
                 return Err(err(
                     &format!("{key}.dim"),
                     format!("{} is not allowed: 2 or 3", r.dim),
+                ));
+            }
+        }
+        if self.polish >= self.budget {
+            return Err(err(
+                "polish",
+                format!(
+                    "{} is not allowed: fewer than the budget ({}), which the swarm shares",
+                    self.polish, self.budget
+                ),
+            ));
+        }
+        if let Some(t) = self.time_limit {
+            if !(t.is_finite() && t > 0.0) {
+                return Err(err(
+                    "time_limit",
+                    format!("{t} is not allowed: a positive number of seconds, or leave it out"),
                 ));
             }
         }

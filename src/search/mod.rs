@@ -8,20 +8,23 @@
 //! J = w_peak (peak - rest)/(peak0 - rest0) + w_sloshing S/S0 + w_volume V/V1,
 //! where peak, rest are H/L at the peak and at rest, S the integrated sloshing, index 0 the
 //! no-baffle tank at the same resolution (so the no-baffle tank scores w_peak + w_sloshing), V the
-//! baffle volume and V1 = thickness x H x W the volume of one solid full-height baffle. A
-//! `volume_cap` refuses heavier candidates before they are run. Refused and failed candidates
-//! score `penalty`.
+//! baffle volume as the verification realises it and V1 = thickness x H x W the volume of one
+//! solid full-height baffle. A `volume_cap` (judged on the same realisation) lowers heavier
+//! proposals to it before they run. Refused and failed candidates score `penalty`.
 //!
-//! Integer variables: `particle-swarm` relaxes baffle count and holes per baffle to reals and
-//! rounds them at evaluation; `nelder-mead` enumerates every (count, holes) pair in the ranges
+//! Integer variables: `particle-swarm` relaxes the integer variables to reals and rounds them at
+//! evaluation (an optional Nelder-Mead `polish` of the swarm's best holds them); `nelder-mead` enumerates every (count, holes) pair in the ranges
 //! and runs a Nelder-Mead search over the continuous variables inside each, with the budget split
 //! evenly.
 
 mod evaluator;
+#[cfg(feature = "mpi")]
+pub mod farm;
 pub mod file;
 mod problem;
 mod report;
 pub mod rows;
+pub mod runner;
 
 pub use evaluator::{candidate_design, Evaluator};
 pub use file::{Method, Objective, Range, Res, SearchFile, Space};
@@ -50,10 +53,16 @@ pub struct SearchOptions {
 pub struct SearchResult {
     /// every row of evaluations.csv
     pub rows: Vec<Row>,
-    /// index of the best candidate (screening)
+    /// index of the best candidate (its screening row)
     pub best: Option<usize>,
+    /// its verification row, when it was verified
+    pub best_verified: Option<usize>,
     /// whether the verification kept the order of the top candidates
     pub order_held: Option<bool>,
+    /// simulations run in this session
+    pub runs: usize,
+    /// finished runs of an interrupted session taken from `pending/` instead of running them
+    pub from_pending: usize,
 }
 
 /// The fingerprint of a search: an FNV-1a hash of everything that changes its results (the
@@ -62,6 +71,11 @@ pub struct SearchResult {
 fn fingerprint(search: &SearchFile, base: &Design, compare: &[Design]) -> String {
     let text =
         serde_json::json!({ "search": search, "base": base, "compare": compare }).to_string();
+    fnv1a(&text)
+}
+
+/// The FNV-1a hash of a text, as 16 hex digits.
+fn fnv1a(text: &str) -> String {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
     for b in text.bytes() {
         h ^= b as u64;
@@ -146,17 +160,21 @@ struct References {
     compare: Vec<usize>,
 }
 
-/// The no-baffle tank first (its peak rise and sloshing normalise the objective), then the
-/// comparison designs, at the screening resolution.
+/// The no-baffle tank (its peak rise and sloshing normalise the objective) and the comparison
+/// designs at the screening resolution, as one batch.
 fn screening_references(
     ev: &mut Evaluator,
     nobaffle: &Design,
     compare: &[Design],
     base: &Design,
 ) -> Result<References, SearchError> {
-    let (i0, _) = ev
-        .eval(nobaffle.clone(), "reference", false)
-        .map_err(stop)?;
+    let mut jobs = vec![job(nobaffle.clone(), "reference", false)];
+    for c in compare {
+        let d = at_resolution(c, base, ev.search.screening);
+        jobs.push(job(d, "reference", false));
+    }
+    let done = ev.eval_batch(jobs).map_err(stop)?;
+    let i0 = done[0].0;
     let r = ev.rows[i0].clone();
     if r.status != "ok" {
         return Err(SearchError::Io(format!(
@@ -168,18 +186,27 @@ fn screening_references(
         &r,
         ev.search.objective.peak_at,
     ));
-    ev.rows[i0].objective = ev.objective(&r);
-    let mut rows = Vec::new();
-    for c in compare {
-        let d = at_resolution(c, base, ev.search.screening);
-        rows.push(ev.eval(d, "reference", false).map_err(stop)?.0);
-    }
-    // objectives of rows loaded on resume are recomputed consistently (same numbers)
+    // the objectives of the batch (and of rows loaded on resume) against the reference
     ev.recompute_objectives(|r| r.role != "verification");
+    ev.write_csv().map_err(SearchError::Io)?;
+    let rows: Vec<usize> = done[1..].iter().map(|d| d.0).collect();
+    for &i in std::iter::once(&i0).chain(&rows) {
+        ev.report_progress(i);
+    }
     Ok(References {
         no_baffle: i0,
         compare: rows,
     })
+}
+
+/// A job of a batch.
+fn job(design: Design, role: &str, capture: bool) -> evaluator::Job {
+    evaluator::Job {
+        design,
+        role: role.into(),
+        capture,
+        note: None,
+    }
 }
 
 /// What the verification at the finer resolution found.
@@ -189,15 +216,49 @@ struct Verification {
     /// (screening row, verification row) of the comparison designs
     compare: Vec<(usize, usize)>,
     /// the verified candidate with the lowest verification objective: (screening row,
-    /// verification row), and all its particles at its peak
+    /// verification row), and all its particles at its peak (legacy VTK bytes)
     best: Option<(usize, usize)>,
-    best_vtk: Option<vtkio::Vtk>,
+    best_vtk: Option<Vec<u8>>,
     /// whether the verification kept the screening order of the top candidates
     order_held: Option<bool>,
 }
 
+/// The designs to verify: the top `verify_top` *distinct* candidates at the verification dx
+/// (candidates that realise alike there, spacings a few per cent apart snapping to one 3D
+/// geometry, are one verification), each repaired to what that dx builds, with its note.
+fn verification_set(ev: &Evaluator, ranked: &[usize]) -> Vec<(usize, Design, Option<String>)> {
+    let (search, base) = (ev.search, ev.base);
+    let mut seen = std::collections::HashSet::new();
+    let mut set = Vec::new();
+    for &i in ranked {
+        if set.len() >= search.verify_top {
+            break;
+        }
+        let name = format!("verify-{}", ev.rows[i].design);
+        let d = candidate_design(base, &ev.rows[i].vars, search.verification, &name);
+        // the verification dx may not resolve what the screening built (a plate of two layers
+        // at a finer screening dx): the nearest buildable design is verified, and says so
+        let (d, note) = match evaluator::repair(&d, ev.cap()) {
+            Ok((r, notes)) if !notes.is_empty() => (
+                r,
+                Some(format!(
+                    "repaired at the verification dx: {}",
+                    notes.join("; ")
+                )),
+            ),
+            Ok((r, _)) => (r, None),
+            Err(_) => (d, None),
+        };
+        if seen.insert(evaluator::verification_key(&d)) {
+            set.push((i, d, note));
+        }
+    }
+    set
+}
+
 /// Verify the top candidates, the no-baffle tank and the comparison designs at the
-/// verification resolution (objectives against the verification no-baffle tank).
+/// verification resolution, as one batch (objectives against the verification no-baffle
+/// tank).
 fn verify(
     ev: &mut Evaluator,
     ranked: &[usize],
@@ -210,48 +271,47 @@ fn verify(
     let mut nb_v = nobaffle.clone();
     nb_v.resolution.dx = vres.dx;
     nb_v.resolution.dim = vres.dim;
+    let set = verification_set(ev, ranked);
     let screening_ref = ev.reference;
-    ev.reference = None; // its objective is computed once the verification reference is known
-    let (iv0, _) = ev.eval(nb_v, "verification", false).map_err(stop)?;
-    let r = &ev.rows[iv0];
-    ev.reference = Some(evaluator::Figures::reference(r, search.objective.peak_at));
-    let mut verified = Vec::new();
-    let mut snapshots = Vec::new();
-    let mut designs = Vec::new();
-    for &i in ranked.iter().take(search.verify_top) {
-        let vars = ev.rows[i].vars;
-        let name = format!("verify-{}", ev.rows[i].design);
-        let d = candidate_design(base, &vars, vres, &name);
-        // the verification dx may not resolve what the screening built (a plate of two layers
-        // at a finer screening dx): the nearest buildable design is verified, and says so
-        let d = match evaluator::repair(&d, None) {
-            Ok((r, notes)) => {
-                if !notes.is_empty() {
-                    ev.note = Some(format!(
-                        "repaired at the verification dx: {}",
-                        notes.join("; ")
-                    ));
-                }
-                r
-            }
-            Err(_) => d,
-        };
+    ev.reference = None; // objectives are computed once the verification reference is known
+    let mut jobs = vec![job(nb_v, "verification", false)];
+    for (_, d, note) in &set {
         // a fresh run keeps its peak snapshot until the best is known (a run reused from an
         // interrupted search has none: the best one is re-run below to take it)
-        let fresh = !ev.is_cached(&d, "verification");
-        let (iv, out) = ev.eval(d.clone(), "verification", fresh).map_err(stop)?;
-        snapshots.push(out.and_then(|o| o.peak_snapshot));
-        designs.push(d);
-        verified.push((i, iv));
+        let fresh = !ev.is_cached(d, "verification");
+        let mut j = job(d.clone(), "verification", fresh);
+        j.note = note.clone();
+        jobs.push(j);
     }
-    let mut compare_verified = Vec::new();
-    for (k, c) in compare.iter().enumerate() {
-        let (iv, _) = ev
-            .eval(at_resolution(c, base, vres), "verification", false)
-            .map_err(stop)?;
-        compare_verified.push((refs.compare[k], iv));
+    for c in compare {
+        jobs.push(job(at_resolution(c, base, vres), "verification", false));
     }
+    let mut done = ev.eval_batch(jobs).map_err(stop)?;
+    let iv0 = done[0].0;
+    ev.reference = Some(evaluator::Figures::reference(
+        &ev.rows[iv0],
+        search.objective.peak_at,
+    ));
     ev.recompute_objectives(|r| r.role == "verification");
+    for d in &done {
+        ev.report_progress(d.0);
+    }
+    let n = set.len();
+    let verified: Vec<(usize, usize)> = set
+        .iter()
+        .zip(&done[1..=n])
+        .map(|(s, d)| (s.0, d.0))
+        .collect();
+    let mut snapshots: Vec<Option<Vec<u8>>> = done[1..=n]
+        .iter_mut()
+        .map(|d| d.1.take().and_then(|m| m.snapshot))
+        .collect();
+    let compare_verified: Vec<(usize, usize)> = refs
+        .compare
+        .iter()
+        .zip(&done[n + 1..])
+        .map(|(&c, d)| (c, d.0))
+        .collect();
     ev.reference = screening_ref;
     ev.write_csv().map_err(SearchError::Io)?;
     // the most faithful stage decides: the best verified candidate, not the screening's first
@@ -266,9 +326,9 @@ fn verify(
     let mut best_vtk = pick.and_then(|k| snapshots[k].take());
     if let (Some(k), None) = (pick, &best_vtk) {
         let (_, out) = ev
-            .eval(designs[k].clone(), "verification", true)
+            .eval(set[k].1.clone(), "verification", true)
             .map_err(stop)?;
-        best_vtk = out.and_then(|o| o.peak_snapshot);
+        best_vtk = out.and_then(|o| o.snapshot);
     }
     let order_held = (verified.len() >= 2).then(|| {
         let vobj: Vec<f64> = verified
@@ -294,12 +354,16 @@ fn write_best(
     base: &Design,
     row: &Row,
     verified: Option<&Row>,
-    best_vtk: Option<vtkio::Vtk>,
+    best_vtk: Option<Vec<u8>>,
 ) -> Result<(), SearchError> {
     let (sres, vres) = (search.screening, search.verification);
     let name = format!("{}-best", search.name);
     let mut d = candidate_design(base, &row.vars, vres, &name);
-    if let Ok((r, _)) = evaluator::repair(&d, None) {
+    let cap = search
+        .objective
+        .volume_cap
+        .map(|limit| evaluator::Cap { limit, res: vres });
+    if let Ok((r, _)) = evaluator::repair(&d, cap) {
         d = r;
     }
     d.description = match verified {
@@ -316,9 +380,9 @@ fn write_best(
     let p = out.join("best.toml");
     write_atomic(&p, text.as_bytes())
         .map_err(|e| SearchError::Io(format!("{}: {e}", p.display())))?;
-    if let Some(v) = best_vtk {
-        crate::io::vtk::write_legacy(v, &out.join("best.vtk"), false)
-            .map_err(|e| SearchError::Io(e.to_string()))?;
+    if let Some(bytes) = best_vtk {
+        let p = out.join("best.vtk");
+        write_atomic(&p, &bytes).map_err(|e| SearchError::Io(format!("{}: {e}", p.display())))?;
     }
     Ok(())
 }
@@ -326,6 +390,16 @@ fn write_best(
 /// Run a search. Writes evaluations.csv (after every evaluation), pareto.csv, best.toml,
 /// best.vtk, report.md and its SVG figures into `opts.out_dir`.
 pub fn run_search(path: &Path, opts: &SearchOptions) -> Result<SearchResult, SearchError> {
+    run_search_with(path, opts, None)
+}
+
+/// [`run_search`] with the simulations run by `runner` (the worker ranks of an MPI job, say;
+/// None: this process, one after another). The results do not depend on the runner.
+pub fn run_search_with(
+    path: &Path,
+    opts: &SearchOptions,
+    runner: Option<Box<dyn runner::Runner + '_>>,
+) -> Result<SearchResult, SearchError> {
     let (search, base, compare) = SearchFile::load(path)?;
     let out = &opts.out_dir;
     let key = fingerprint(&search, &base, &compare);
@@ -336,6 +410,7 @@ pub fn run_search(path: &Path, opts: &SearchOptions) -> Result<SearchResult, Sea
     crate::io::atomic::write_json(&sj, &record)
         .map_err(|e| SearchError::Io(format!("{}: {e}", sj.display())))?;
     let mut ev = Evaluator::new(&search, &base, out, previous, opts.quiet);
+    ev.runner = runner;
     let mut nobaffle = base.clone();
     nobaffle.baffles = Default::default();
     nobaffle.name = format!("{}-no-baffle", base.name);
@@ -394,7 +469,10 @@ pub fn run_search(path: &Path, opts: &SearchOptions) -> Result<SearchResult, Sea
     Ok(SearchResult {
         rows: ev.rows,
         best,
+        best_verified: v.best.map(|(_, iv)| iv),
         order_held: v.order_held,
+        runs: ev.runs.0,
+        from_pending: ev.runs.1,
     })
 }
 

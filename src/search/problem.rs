@@ -1,7 +1,7 @@
 //! The argmin side: the cost function over the free variables, particle swarm with a warm
 //! start, and Nelder-Mead inside an enumeration of the integer variables.
 
-use super::evaluator::{candidate_design, repair, vars_of, EvalStop, Evaluator};
+use super::evaluator::{candidate_design, repair, vars_of, EvalStop, Evaluator, Job};
 use super::file::{Method, SearchFile};
 use super::rows::Vars;
 use crate::tank::design::{Design, Mount};
@@ -57,36 +57,65 @@ impl Problem<'_, '_> {
     }
 }
 
+impl Problem<'_, '_> {
+    /// The job of a proposal: a point the generator cannot build (or over the volume cap) is
+    /// moved to the nearest buildable design, which is run in its place and says so in its row.
+    fn job(&self, ev: &Evaluator, x: &[f64], name: String) -> Job {
+        let vars = self.vars(x, &ev.search.space.mount);
+        let proposal = candidate_design(ev.base, &vars, ev.search.screening, &name);
+        let (design, note) = match repair(&proposal, ev.cap()) {
+            Ok((d, notes)) if !notes.is_empty() => {
+                (d, Some(format!("repaired: {}", notes.join("; "))))
+            }
+            Ok((d, _)) => (d, None),
+            Err(_) => (proposal, None),
+        };
+        Job {
+            design,
+            role: "candidate".into(),
+            capture: false,
+            note,
+        }
+    }
+}
+
 impl CostFunction for Problem<'_, '_> {
     type Param = Vec<f64>;
     type Output = f64;
     fn cost(&self, x: &Vec<f64>) -> Result<f64, argmin::core::Error> {
+        self.bulk_cost(std::slice::from_ref(x))
+            .map(|v| v.first().copied().unwrap_or(f64::NAN))
+    }
+
+    /// A whole population at once (argmin's particle swarm asks for one per iteration): one
+    /// batch, which the ranks of an MPI job run side by side.
+    fn bulk_cost<P>(&self, params: &[P]) -> Result<Vec<f64>, argmin::core::Error>
+    where
+        P: std::borrow::Borrow<Vec<f64>> + argmin::core::SyncAlias,
+        f64: argmin::core::SendAlias,
+        Self: argmin::core::SyncAlias,
+    {
         let mut ev = self.ev.borrow_mut();
-        let vars = self.vars(x, &ev.search.space.mount);
         if ev.calls > 20 * ev.search.budget + 100 {
             return Err(BudgetExhausted.into());
         }
-        let name = format!("candidate-{}", ev.rows.len());
-        let proposal = candidate_design(ev.base, &vars, ev.search.screening, &name);
-        // a proposal the generator cannot build (or over the volume cap) is moved to the nearest
-        // buildable design, which is run in its place and says so in its row
-        let d = match repair(&proposal, ev.search.objective.volume_cap) {
-            Ok((d, notes)) => {
-                if !notes.is_empty() {
-                    ev.note = Some(format!("repaired: {}", notes.join("; ")));
-                }
-                d
-            }
-            Err(_) => proposal,
-        };
-        match ev.eval(d, "candidate", false) {
-            Ok((i, _)) => Ok(ev.rows[i].objective),
+        // a new candidate is named by its row when it is stored
+        let jobs: Vec<Job> = params
+            .iter()
+            .map(|x| self.job(&ev, x.borrow(), "candidate".into()))
+            .collect();
+        match ev.eval_batch(jobs) {
+            Ok(done) => Ok(done.iter().map(|&(i, _)| ev.rows[i].objective).collect()),
             Err(EvalStop::Budget) => Err(BudgetExhausted.into()),
             Err(EvalStop::Error(e)) => {
                 *self.error.borrow_mut() = Some(e.clone());
                 Err(argmin::core::Error::msg(e))
             }
         }
+    }
+
+    fn parallelize(&self) -> bool {
+        false
     }
 }
 
@@ -139,7 +168,12 @@ pub(super) fn optimise(ev: &RefCell<Evaluator>, compare: &[Design]) -> Result<()
                 for i in INTEGER {
                     b[i] = (b[i].0 - 0.49, b[i].1 + 0.49);
                 }
+                ev.borrow_mut().limit = search.budget - search.polish;
                 swarm(&prob(free, template, b), search, compare);
+                ev.borrow_mut().limit = search.budget;
+                if search.polish > 0 {
+                    polish(ev, search, &ranges, bounds, &prob);
+                }
             }
         }
         Method::NelderMead => nelder_mead(ev, search, &ranges, template, bounds, &prob),
@@ -150,6 +184,73 @@ pub(super) fn optimise(ev: &RefCell<Evaluator>, compare: &[Design]) -> Result<()
     }
 }
 
+/// The full variable vector of `v` (mount as its index in `mounts`; None when its mount is not
+/// one of them).
+fn point_of(v: &Vars, mounts: &[Mount]) -> Option<[f64; N]> {
+    let mount = mounts.iter().position(|&m| m == v.mount)?;
+    Some([
+        v.count as f64,
+        v.height,
+        v.thickness,
+        v.spacing,
+        mount as f64,
+        v.holes as f64,
+        v.hole_rows as f64,
+        v.hole_length,
+        v.hole_height,
+        v.hole_centre_height,
+    ])
+}
+
+/// Nelder-Mead from the best candidate so far over its continuous variables, its integer
+/// variables held: the local polish of the swarm's answer. The first simplex steps a tenth of
+/// each range from the best point (inwards at a bound).
+fn polish<'e, 'a>(
+    ev: &'e RefCell<Evaluator<'a>>,
+    search: &SearchFile,
+    ranges: &[super::file::Range; N],
+    bounds: [(f64, f64); N],
+    prob: &impl Fn(Vec<usize>, [f64; N], [(f64, f64); N]) -> Problem<'e, 'a>,
+) {
+    let best = {
+        let e = ev.borrow();
+        e.rows
+            .iter()
+            .filter(|r| r.role == "candidate" && r.status == "ok")
+            .min_by(|a, b| a.objective.total_cmp(&b.objective))
+            .map(|r| r.vars)
+    };
+    let Some(t) = best.and_then(|v| point_of(&v, &search.space.mount)) else {
+        return;
+    };
+    let (c, h) = (t[0] as usize, t[5] as usize);
+    let free: Vec<usize> = [1usize, 2, 3, 7, 8, 9]
+        .into_iter()
+        .filter(|&i| ranges[i].is_free() && c > 0 && (!HOLE_VARS.contains(&i) || h > 0))
+        .collect();
+    if free.is_empty() {
+        return;
+    }
+    let centre: Vec<f64> = free.iter().map(|&i| t[i]).collect();
+    let mut simplex = vec![centre.clone()];
+    for (k, &i) in free.iter().enumerate() {
+        let mut p = centre.clone();
+        let step = 0.1 * (bounds[i].1 - bounds[i].0);
+        p[k] += if p[k] + step <= bounds[i].1 {
+            step
+        } else {
+            -step
+        };
+        simplex.push(p);
+    }
+    ev.borrow_mut().note_prefix = Some("polish");
+    let iters = (search.polish * 4) as u64;
+    let _ = Executor::new(prob(free, t, bounds), NelderMead::new(simplex))
+        .configure(|s| s.max_iters(iters))
+        .run();
+    ev.borrow_mut().note_prefix = None;
+}
+
 /// The comparison designs that lie in the space, as points of the free variables: the incumbent
 /// designs an engineer starts from.
 fn warm_starts(prob: &Problem, search: &SearchFile, compare: &[Design]) -> Vec<Vec<f64>> {
@@ -158,22 +259,10 @@ fn warm_starts(prob: &Problem, search: &SearchFile, compare: &[Design]) -> Vec<V
         .iter()
         .filter_map(|c| {
             let v = vars_of(c);
-            let mount = search.space.mount.iter().position(|&m| m == v.mount)?;
             if !c.baffles.positions.is_empty() {
                 return None; // given positions are not a point of the spacing law
             }
-            let full = [
-                v.count as f64,
-                v.height,
-                v.thickness,
-                v.spacing,
-                mount as f64,
-                v.holes as f64,
-                v.hole_rows as f64,
-                v.hole_length,
-                v.hole_height,
-                v.hole_centre_height,
-            ];
+            let full = point_of(&v, &search.space.mount)?;
             let x: Vec<f64> = prob.free.iter().map(|&i| full[i]).collect();
             let inside = prob
                 .free
@@ -199,7 +288,9 @@ fn swarm(prob: &Problem, search: &SearchFile, compare: &[Design]) {
     let lo: Vec<f64> = prob.free.iter().map(|&i| prob.bounds[i].0).collect();
     let hi: Vec<f64> = prob.free.iter().map(|&i| prob.bounds[i].1).collect();
     let mut rng = <rand::rngs::StdRng as rand::SeedableRng>::seed_from_u64(search.seed);
-    let iters = (search.budget / search.swarm_size + 2) as u64 * 4;
+    // iterations until the budget is spent: a swarm that has collapsed onto evaluated
+    // geometries is stopped by the call limit in `Problem::cost`
+    let iters = (search.budget * 2) as u64;
     let population = if search.warm_start {
         let mut starts = warm_starts(prob, search, compare);
         while starts.len() < search.swarm_size {
@@ -210,19 +301,24 @@ fn swarm(prob: &Problem, search: &SearchFile, compare: &[Design]) {
                     .collect(),
             );
         }
-        let mut pop = Vec::new();
-        for x in starts {
-            let vel: Vec<f64> = lo
-                .iter()
-                .zip(&hi)
-                .map(|(a, z)| rng.random_range(-(z - a)..(z - a)))
-                .collect();
-            match prob.cost(&x) {
-                Ok(c) => pop.push(argmin::solver::particleswarm::Particle::new(x, c, vel)),
-                Err(_) => break,
-            }
-        }
-        (pop.len() == search.swarm_size).then_some(pop)
+        let vels: Vec<Vec<f64>> = starts
+            .iter()
+            .map(|_| {
+                lo.iter()
+                    .zip(&hi)
+                    .map(|(a, z)| rng.random_range(-(z - a)..(z - a)))
+                    .collect()
+            })
+            .collect();
+        // the first swarm is one batch, like every generation after it
+        prob.bulk_cost(&starts).ok().map(|costs| {
+            starts
+                .into_iter()
+                .zip(costs)
+                .zip(vels)
+                .map(|((x, c), v)| argmin::solver::particleswarm::Particle::new(x, c, v))
+                .collect()
+        })
     } else {
         None
     };

@@ -62,8 +62,12 @@ pub struct Row {
     pub vars: Vars,
     /// realised geometry (None when refused)
     pub geometry: Option<Realised>,
-    /// baffle volume (m^3)
+    /// baffle volume at the row's own resolution (m^3)
     pub baffle_volume_m3: f64,
+    /// baffle volume of the design realised at the verification resolution (m^3), the
+    /// volume the verified design will have: what the volume cap and the objective's volume
+    /// term judge at every stage
+    pub final_volume_m3: f64,
     /// peak H/L
     pub peak_h_over_l: f64,
     /// tau of the peak
@@ -130,6 +134,8 @@ struct CsvRow {
     realised_hole_centre_height: Option<f64>,
     #[serde(serialize_with = "display")]
     baffle_volume_m3: f64,
+    #[serde(serialize_with = "display")]
+    final_volume_m3: f64,
     #[serde(serialize_with = "display")]
     peak_h_over_l: f64,
     #[serde(serialize_with = "display")]
@@ -209,6 +215,7 @@ impl Row {
             realised_hole_height: g.map(|g| g.hole_height),
             realised_hole_centre_height: g.map(|g| g.hole_centre_height),
             baffle_volume_m3: self.baffle_volume_m3,
+            final_volume_m3: self.final_volume_m3,
             peak_h_over_l: self.peak_h_over_l,
             peak_tau: self.peak_tau,
             rest_h_over_l: self.rest_h_over_l,
@@ -246,6 +253,7 @@ impl Row {
             },
             geometry: serde_json::from_str(&c.geometry).ok(),
             baffle_volume_m3: c.baffle_volume_m3,
+            final_volume_m3: c.final_volume_m3,
             peak_h_over_l: c.peak_h_over_l,
             peak_tau: c.peak_tau,
             rest_h_over_l: c.rest_h_over_l,
@@ -273,6 +281,7 @@ impl Row {
             vars: Vars::default(),
             geometry: None,
             baffle_volume_m3: 0.0,
+            final_volume_m3: 0.0,
             peak_h_over_l: 0.0,
             peak_tau: 0.0,
             rest_h_over_l: 0.0,

@@ -301,7 +301,7 @@ fn run_plan(plan: &Plan, key_row: Row) -> Result<Row, ConvergenceError> {
             note: refusal(&e, &plan.path),
             ..key_row
         },
-        Err(EvalError::Io(err)) => {
+        Err(EvalError::Io(err) | EvalError::TimeLimit(err)) => {
             return Err(ConvergenceError::Io {
                 path: d.name.clone(),
                 err,

@@ -245,6 +245,9 @@ pub struct RunOptions {
     pub capture_peak: bool,
     /// refuse runs estimated to need more time steps than this (see `sph::limits`)
     pub max_steps: f64,
+    /// stop the run with [`EvalError::TimeLimit`] once it has taken this many wall seconds
+    /// (checked at every output interval; None: no limit)
+    pub time_limit: Option<f64>,
 }
 
 impl Default for RunOptions {
@@ -255,6 +258,7 @@ impl Default for RunOptions {
             progress: Progress::Quiet,
             capture_peak: false,
             max_steps: crate::sph::limits::DEFAULT_MAX_STEPS,
+            time_limit: None,
         }
     }
 }
@@ -283,6 +287,9 @@ pub enum EvalError {
     /// writing results failed
     #[error("{0}")]
     Io(String),
+    /// the run took longer than `RunOptions::time_limit`
+    #[error("{0}")]
+    TimeLimit(String),
 }
 
 fn io_err(path: &Path, e: std::io::Error) -> EvalError {
@@ -507,6 +514,15 @@ fn run_dim<const D: usize>(design: &Design, opts: &RunOptions) -> Result<RunOutp
     let mut face_peak = vec![(0.0f64, 0.0f64); gauges.faces.len()];
     let failure = run(&mut sim, &ctl, |sim, info| {
         let t0 = Instant::now();
+        if let Some(limit) = opts.time_limit {
+            let el = (t0 - started).as_secs_f64();
+            if el > limit {
+                return Err(EvalError::TimeLimit(format!(
+                    "stopped at the time limit of {limit} s per candidate (search key time_limit): {el:.1} s of wall time reached t = {:.4} of {} s simulated",
+                    sim.time, design.excitation.end_time
+                )));
+            }
+        }
         let s = gauges.sample(sim, v0, &mut face_h);
         for (p, &h) in face_peak.iter_mut().zip(&face_h) {
             if h > p.0 {

@@ -210,10 +210,11 @@ pub fn expected_max_speed(gravity: f64, accel: f64, depth: f64, length: f64, hei
 /// validated first): what a search keys its cache on and checks before it runs anything.
 pub fn realised(d: &Design) -> Result<Realised, DesignError> {
     d.validate()?;
-    match d.resolution.dim {
-        2 => generate::<2>(d).map(|s| s.realised),
-        _ => generate::<3>(d).map(|s| s.realised),
-    }
+    // the lattice and the baffle layout fix the geometry; no particle is made
+    let three = d.resolution.dim == 3;
+    let lat = Lattice::of(d, three)?;
+    let layout = BaffleLayout::of(d, &lat)?;
+    Ok(layout.realise(d, &lat, d.resolution.dim))
 }
 
 /// Generate the particles and parameters of a design in `D` dimensions at its resolution.
