@@ -361,4 +361,16 @@ fn swarm_then_polish_spend_the_budget_and_verification_is_distinct() {
         !verified.is_empty() && distinct.len() == verified.len(),
         "{verified:?}"
     );
+    // resumed when finished, the search replays its path from the file and adds nothing (the
+    // polish starts from the swarm's best, not from the best row of the earlier polish)
+    let before = std::fs::read(out.join("evaluations.csv")).unwrap();
+    let st = bin()
+        .arg("search")
+        .arg(&file)
+        .args(["--quiet", "--resume", "--out"])
+        .arg(&out)
+        .status()
+        .unwrap();
+    assert!(st.success());
+    assert_eq!(std::fs::read(out.join("evaluations.csv")).unwrap(), before);
 }

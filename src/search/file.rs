@@ -189,8 +189,9 @@ pub struct SearchFile {
     #[serde(default)]
     pub polish: usize,
     /// wall seconds after which a run is stopped and recorded as failed (the search goes on);
-    /// default none
-    #[serde(default)]
+    /// default none (left out of the fingerprint when not set, so searches written before the
+    /// key existed keep theirs)
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub time_limit: Option<f64>,
     /// how many of the best candidates are re-run at the verification resolution; default 3
     #[serde(default = "default_top")]

@@ -212,13 +212,15 @@ fn polish<'e, 'a>(
     bounds: [(f64, f64); N],
     prob: &impl Fn(Vec<usize>, [f64; N], [(f64, f64); N]) -> Problem<'e, 'a>,
 ) {
+    // the best of the candidates this search's swarm has run or reused (`counted`): a resumed
+    // search holds the rows of its earlier polish too, which must not move the start
     let best = {
         let e = ev.borrow();
-        e.rows
-            .iter()
-            .filter(|r| r.role == "candidate" && r.status == "ok")
-            .min_by(|a, b| a.objective.total_cmp(&b.objective))
-            .map(|r| r.vars)
+        (0..e.rows.len())
+            .filter(|i| e.counted.contains(i) && e.rows[*i].role == "candidate")
+            .filter(|&i| e.rows[i].status == "ok")
+            .min_by(|&a, &b| e.rows[a].objective.total_cmp(&e.rows[b].objective))
+            .map(|i| e.rows[i].vars)
     };
     let Some(t) = best.and_then(|v| point_of(&v, &search.space.mount)) else {
         return;

@@ -187,14 +187,21 @@ fn convergence(
     );
     let _ = writeln!(s, "|---|---|---|---|---|---|");
     let mut so_far = f64::INFINITY;
-    for (k, chunk) in ran.chunks(g).enumerate() {
+    // the Nelder-Mead polish (its rows say so) is one line after the swarm's generations
+    let is_polish = |i: &usize| rows[*i].message.starts_with("polish");
+    let (polish, swarm): (Vec<usize>, Vec<usize>) = ran.iter().copied().partition(is_polish);
+    let groups = swarm
+        .chunks(g)
+        .enumerate()
+        .map(|(k, c)| ((k + 1).to_string(), c))
+        .chain((!polish.is_empty()).then(|| ("polish".to_string(), &polish[..])));
+    for (label, chunk) in groups {
         let mut j: Vec<f64> = chunk.iter().map(|&i| rows[i].objective).collect();
         j.sort_by(f64::total_cmp);
         so_far = so_far.min(j[0]);
         let _ = writeln!(
             s,
-            "| {} | {} | {:.4} | {:.4} | {:.4} | {:.4} |",
-            k + 1,
+            "| {label} | {} | {:.4} | {:.4} | {:.4} | {:.4} |",
             j.len(),
             j[0],
             j[j.len() / 2],
