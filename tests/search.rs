@@ -62,6 +62,19 @@ fn setup(dir: &Path, search: &str) -> std::path::PathBuf {
     f
 }
 
+/// `search FILE --quiet --out OUT [extra]`, to its end.
+fn quiet_search(file: &Path, out: &Path, extra: &[&str]) -> std::process::ExitStatus {
+    bin()
+        .arg("search")
+        .arg(file)
+        .arg("--quiet")
+        .arg("--out")
+        .arg(out)
+        .args(extra)
+        .status()
+        .unwrap()
+}
+
 fn rows(csv: &Path) -> Vec<Vec<String>> {
     sloshing_opt::io::csv::Table::read(csv).unwrap().rows
 }
@@ -283,15 +296,7 @@ fn nelder_mead_search_spends_its_budget() {
     let text = search_text("").replace("method = \"particle-swarm\"", "method = \"nelder-mead\"");
     let file = setup(dir.path(), &text);
     let out = dir.path().join("nm");
-    let st = bin()
-        .arg("search")
-        .arg(&file)
-        .arg("--quiet")
-        .arg("--out")
-        .arg(&out)
-        .status()
-        .unwrap();
-    assert!(st.success());
+    assert!(quiet_search(&file, &out, &[]).success());
     let rows = rows(&out.join("evaluations.csv"));
     let ran: Vec<_> = rows
         .iter()
@@ -314,15 +319,7 @@ fn swarm_then_polish_spend_the_budget_and_verification_is_distinct() {
         .replace("verify_top = 2", "verify_top = 3");
     let file = setup(dir.path(), &text);
     let out = dir.path().join("polish");
-    let st = bin()
-        .arg("search")
-        .arg(&file)
-        .arg("--quiet")
-        .arg("--out")
-        .arg(&out)
-        .status()
-        .unwrap();
-    assert!(st.success());
+    assert!(quiet_search(&file, &out, &[]).success());
     let rows = rows(&out.join("evaluations.csv"));
     let cands: Vec<_> = rows
         .iter()
@@ -364,13 +361,6 @@ fn swarm_then_polish_spend_the_budget_and_verification_is_distinct() {
     // resumed when finished, the search replays its path from the file and adds nothing (the
     // polish starts from the swarm's best, not from the best row of the earlier polish)
     let before = std::fs::read(out.join("evaluations.csv")).unwrap();
-    let st = bin()
-        .arg("search")
-        .arg(&file)
-        .args(["--quiet", "--resume", "--out"])
-        .arg(&out)
-        .status()
-        .unwrap();
-    assert!(st.success());
+    assert!(quiet_search(&file, &out, &["--resume"]).success());
     assert_eq!(std::fs::read(out.join("evaluations.csv")).unwrap(), before);
 }

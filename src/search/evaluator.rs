@@ -451,8 +451,10 @@ impl<'a> Evaluator<'a> {
         let outcome = {
             let mut done = |t: usize, r: Result<Measured, String>| -> Result<(), String> {
                 let k = batch_of[t];
+                // a run that is next in order is stored at once below; one that waits for an
+                // earlier run of the batch is kept on disk until then
                 if let Ok(m) = &r {
-                    if plans[k].cached.is_none() {
+                    if plans[k].cached.is_none() && k != next {
                         self.keep_pending(&plans[k].ckey, m)?;
                     }
                 }
