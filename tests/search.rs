@@ -364,3 +364,21 @@ fn swarm_then_polish_spend_the_budget_and_verification_is_distinct() {
     assert!(quiet_search(&file, &out, &["--resume"]).success());
     assert_eq!(std::fs::read(out.join("evaluations.csv")).unwrap(), before);
 }
+
+/// A Nelder-Mead whose first simplex (three points: height and spacing free) outgrows its
+/// integer combination's share of the budget (2 of 4) ends the combination instead of
+/// panicking inside argmin, and the search spends its budget.
+#[test]
+fn nelder_mead_first_simplex_beyond_its_share_does_not_panic() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = search_text("spacing = [0.6, 1.4]")
+        .replace("method = \"particle-swarm\"", "method = \"nelder-mead\"");
+    let file = setup(dir.path(), &text);
+    let out = dir.path().join("nm-share");
+    assert!(quiet_search(&file, &out, &[]).success());
+    let ran = rows(&out.join("evaluations.csv"))
+        .iter()
+        .filter(|r| r[1] == "candidate" && r[col("status")] == "ok")
+        .count();
+    assert_eq!(ran, 4, "budget 4");
+}

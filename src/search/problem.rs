@@ -33,6 +33,10 @@ struct Problem<'e, 'a> {
     /// (lo, hi) of each variable
     bounds: [(f64, f64); N],
     error: &'e RefCell<Option<String>>,
+    /// answer a spent budget with the penalty instead of an error: argmin's Nelder-Mead
+    /// unwraps the costs of its first simplex, so an error there would panic; it then ends at
+    /// its iteration limit without running anything more
+    soft_budget: bool,
 }
 
 impl Problem<'_, '_> {
@@ -96,8 +100,16 @@ impl CostFunction for Problem<'_, '_> {
         Self: argmin::core::SyncAlias,
     {
         let mut ev = self.ev.borrow_mut();
+        let penalty = ev.search.objective.penalty;
+        let spent = |soft: bool| -> Result<Vec<f64>, argmin::core::Error> {
+            if soft {
+                Ok(vec![penalty; params.len()])
+            } else {
+                Err(BudgetExhausted.into())
+            }
+        };
         if ev.calls > 20 * ev.search.budget + 100 {
-            return Err(BudgetExhausted.into());
+            return spent(self.soft_budget);
         }
         // a new candidate is named by its row when it is stored
         let jobs: Vec<Job> = params
@@ -106,7 +118,7 @@ impl CostFunction for Problem<'_, '_> {
             .collect();
         match ev.eval_batch(jobs) {
             Ok(done) => Ok(done.iter().map(|&(i, _)| ev.rows[i].objective).collect()),
-            Err(EvalStop::Budget) => Err(BudgetExhausted.into()),
+            Err(EvalStop::Budget) => spent(self.soft_budget),
             Err(EvalStop::Error(e)) => {
                 *self.error.borrow_mut() = Some(e.clone());
                 Err(argmin::core::Error::msg(e))
@@ -155,6 +167,7 @@ pub(super) fn optimise(ev: &RefCell<Evaluator>, compare: &[Design]) -> Result<()
         template,
         bounds,
         error: &error,
+        soft_budget: false,
     };
     match search.method {
         Method::ParticleSwarm => {
@@ -202,6 +215,39 @@ fn point_of(v: &Vars, mounts: &[Mount]) -> Option<[f64; N]> {
     ])
 }
 
+/// The free continuous variables of an integer combination (`count` baffles, `holes` holes):
+/// height, thickness and spacing when there are baffles, the hole variables when there are
+/// holes.
+fn continuous_free(ranges: &[super::file::Range; N], count: usize, holes: usize) -> Vec<usize> {
+    [1usize, 2, 3, 7, 8, 9]
+        .into_iter()
+        .filter(|&i| ranges[i].is_free() && count > 0 && (!HOLE_VARS.contains(&i) || holes > 0))
+        .collect()
+}
+
+/// A first Nelder-Mead simplex: the point `t` (its free variables) and one vertex per free
+/// variable, `fraction` of its range away (towards the inside at the upper bound).
+fn first_simplex(
+    t: &[f64; N],
+    free: &[usize],
+    bounds: &[(f64, f64); N],
+    fraction: f64,
+) -> Vec<Vec<f64>> {
+    let centre: Vec<f64> = free.iter().map(|&i| t[i]).collect();
+    let mut simplex = vec![centre.clone()];
+    for (k, &i) in free.iter().enumerate() {
+        let mut p = centre.clone();
+        let step = fraction * (bounds[i].1 - bounds[i].0);
+        p[k] += if p[k] + step <= bounds[i].1 {
+            step
+        } else {
+            -step
+        };
+        simplex.push(p);
+    }
+    simplex
+}
+
 /// Nelder-Mead from the best candidate so far over its continuous variables, its integer
 /// variables held: the local polish of the swarm's answer. The first simplex steps a tenth of
 /// each range from the best point (inwards at a bound).
@@ -226,28 +272,16 @@ fn polish<'e, 'a>(
         return;
     };
     let (c, h) = (t[0] as usize, t[5] as usize);
-    let free: Vec<usize> = [1usize, 2, 3, 7, 8, 9]
-        .into_iter()
-        .filter(|&i| ranges[i].is_free() && c > 0 && (!HOLE_VARS.contains(&i) || h > 0))
-        .collect();
+    let free = continuous_free(ranges, c, h);
     if free.is_empty() {
         return;
     }
-    let centre: Vec<f64> = free.iter().map(|&i| t[i]).collect();
-    let mut simplex = vec![centre.clone()];
-    for (k, &i) in free.iter().enumerate() {
-        let mut p = centre.clone();
-        let step = 0.1 * (bounds[i].1 - bounds[i].0);
-        p[k] += if p[k] + step <= bounds[i].1 {
-            step
-        } else {
-            -step
-        };
-        simplex.push(p);
-    }
+    let simplex = first_simplex(&t, &free, &bounds, 0.1);
     ev.borrow_mut().note_prefix = Some("polish");
     let iters = (search.polish * 4) as u64;
-    let _ = Executor::new(prob(free, t, bounds), NelderMead::new(simplex))
+    let mut p = prob(free, t, bounds);
+    p.soft_budget = true;
+    let _ = Executor::new(p, NelderMead::new(simplex))
         .configure(|s| s.max_iters(iters))
         .run();
     ev.borrow_mut().note_prefix = None;
@@ -376,23 +410,16 @@ fn nelder_mead<'e, 'a>(
             t[i] = combo[slot] as f64;
         }
         let (c, h) = (combo[0], combo[2]);
-        let free: Vec<usize> = [1usize, 2, 3, 7, 8, 9]
-            .into_iter()
-            .filter(|&i| ranges[i].is_free() && c > 0 && (!HOLE_VARS.contains(&i) || h > 0))
-            .collect();
+        let free = continuous_free(ranges, c, h);
         if free.is_empty() {
             let _ = prob(free, t, bounds).cost(&Vec::new());
             continue;
         }
-        let centre: Vec<f64> = free.iter().map(|&i| t[i]).collect();
-        let mut simplex = vec![centre.clone()];
-        for (k, &i) in free.iter().enumerate() {
-            let mut p = centre.clone();
-            p[k] += 0.25 * (bounds[i].1 - bounds[i].0);
-            simplex.push(p);
-        }
+        let simplex = first_simplex(&t, &free, &bounds, 0.25);
         let iters = (share * 2) as u64;
-        let _ = Executor::new(prob(free, t, bounds), NelderMead::new(simplex))
+        let mut p = prob(free, t, bounds);
+        p.soft_budget = true;
+        let _ = Executor::new(p, NelderMead::new(simplex))
             .configure(|s| s.max_iters(iters))
             .run();
         if ev.borrow().candidates_done >= search.budget {
