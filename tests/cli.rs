@@ -322,3 +322,62 @@ fn convergence_writes_ladder_ranking_and_resumes() {
     let st = args(&["--density", "sum"]).status().unwrap();
     assert_eq!(st.code(), Some(2));
 }
+
+/// `eval --precision mixed` runs the mixed-precision force loop and says so in metrics.json;
+/// an unknown precision on the command line or in the design file is refused (exit 2) with
+/// what is allowed.
+#[test]
+fn eval_precision_is_chosen_reported_and_checked() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let st = bin()
+        .args([
+            "eval",
+            "designs/rajagounder-no-baffle.toml",
+            "--dim",
+            "2",
+            "--end-time",
+            "0.1",
+            "--precision",
+            "mixed",
+            "--quiet",
+            "--out",
+        ])
+        .arg(&out)
+        .current_dir(root())
+        .status()
+        .unwrap();
+    assert!(st.success(), "eval exited with {st}");
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("metrics.json")).unwrap()).unwrap();
+    assert_eq!(m["precision"], "mixed");
+    let o = bin()
+        .args([
+            "eval",
+            "designs/rajagounder-no-baffle.toml",
+            "--precision",
+            "f32",
+        ])
+        .current_dir(root())
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("f64") && err.contains("mixed"), "{err}");
+    let design = dir.path().join("d.toml");
+    let text = std::fs::read_to_string(root().join("designs/rajagounder-no-baffle.toml")).unwrap();
+    std::fs::write(
+        &design,
+        format!("{text}\n[solver]\nprecision = \"single\"\n"),
+    )
+    .unwrap();
+    let o = bin()
+        .arg("eval")
+        .arg(&design)
+        .current_dir(root())
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("precision") && err.contains("mixed"), "{err}");
+}

@@ -53,6 +53,7 @@ fn free_params(density: DensityMethod) -> SimParams<2> {
         density_band: [0.5, 1.5],
         dt_floor: 1e-9,
         skin: 0.1,
+        precision: sloshing_opt::sph::solver::Precision::F64,
     }
 }
 

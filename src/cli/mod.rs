@@ -184,9 +184,21 @@ pub struct BenchArgs {
     /// Timed steps per case (after 5 warm-up steps).
     #[arg(long, default_value_t = 50)]
     pub steps: usize,
+    /// The force loop's float type: f64 or mixed [default: the solver's default,
+    /// `[solver] precision`].
+    #[arg(long, value_parser = parse_precision)]
+    pub precision: Option<crate::sph::solver::Precision>,
     /// Print a JSON array instead of a table.
     #[arg(long)]
     pub json: bool,
+}
+
+fn parse_precision(s: &str) -> Result<crate::sph::solver::Precision, String> {
+    match s {
+        "f64" => Ok(crate::sph::solver::Precision::F64),
+        "mixed" => Ok(crate::sph::solver::Precision::Mixed),
+        _ => Err(format!("unknown precision {s:?}: use f64 or mixed")),
+    }
 }
 
 /// Arguments of `run`.
@@ -282,6 +294,9 @@ pub struct EvalArgs {
     /// Override the simulated end time excitation.end_time (s).
     #[arg(long)]
     pub end_time: Option<f64>,
+    /// Override the force loop's float type solver.precision: f64 or mixed.
+    #[arg(long, value_parser = parse_precision)]
+    pub precision: Option<crate::sph::solver::Precision>,
     /// Write a VTK frame (.vtp, with a .pvd series) every N output intervals.
     #[arg(long)]
     pub vtk_every: Option<usize>,

@@ -145,7 +145,7 @@ pub(super) fn bench_cmd(args: &BenchArgs) -> i32 {
     };
     let mut out = Vec::new();
     for c in &cases {
-        match crate::studies::bench::bench_case(c, args.steps) {
+        match crate::studies::bench::bench_case(c, args.steps, args.precision) {
             Ok(r) => {
                 if !args.json {
                     let ph = &r.phases_per_step;

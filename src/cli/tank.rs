@@ -4,7 +4,12 @@ use super::*;
 
 pub(super) fn eval_cmd(args: &EvalArgs) -> i32 {
     let design = match load_design(&args.design, args.dx, args.dim, args.end_time) {
-        Ok(d) => d,
+        Ok(mut d) => {
+            if let Some(p) = args.precision {
+                d.solver.precision = Some(p);
+            }
+            d
+        }
         Err(e) => {
             eprintln!("error: {e}");
             return EXIT_INPUT;

@@ -1,7 +1,10 @@
 //! The SPH equations, one small function each (PySPH style). Vectors are `nalgebra::SVector<f64, D>`
 //! so each equation serves 2D and 3D. Notation: r_ij = x_i - x_j, v_ij = v_i - v_j,
-//! grad W = grad_i W(|r_ij|, h), m mass (kg), rho density (kg/m^D), p pressure (Pa).
+//! grad W = grad_i W(|r_ij|, h), m mass (kg), rho density (kg/m^D), p pressure (Pa). The pair
+//! terms are generic over the float type ([`Real`]: f64, or f32 in the mixed-precision force
+//! loop).
 
+use crate::sph::kernel::Real;
 use nalgebra::SVector;
 
 /// Tait equation of state (Batchelor 1967; Monaghan 1994):
@@ -59,7 +62,7 @@ impl Tait {
 /// Continuity equation term (Monaghan 1992): d rho_i/dt += m_j v_ij . grad W
 /// = m_j F (v_ij . r_ij).
 #[inline(always)]
-pub fn continuity(m_j: f64, f_w: f64, v_dot_r: f64) -> f64 {
+pub fn continuity<T: Real>(m_j: T, f_w: T, v_dot_r: T) -> T {
     m_j * f_w * v_dot_r
 }
 
@@ -69,14 +72,8 @@ pub fn continuity(m_j: f64, f_w: f64, v_dot_r: f64) -> f64 {
 /// (2019, Comput. Fluids 190, 346) subtract the hydrostatic difference,
 /// drho_ji = (rho_j - rho_i) - [`hydrostatic_density_difference`].
 #[inline(always)]
-pub fn density_diffusion(
-    delta_h_c0: f64,
-    drho_ji: f64,
-    vol_j: f64,
-    f_w_r2: f64,
-    inv_q: f64,
-) -> f64 {
-    delta_h_c0 * 2.0 * drho_ji * (-f_w_r2) * inv_q * vol_j
+pub fn density_diffusion<T: Real>(delta_h_c0: T, drho_ji: T, vol_j: T, f_w_r2: T, inv_q: T) -> T {
+    delta_h_c0 * T::of(2.0) * drho_ji * (-f_w_r2) * inv_q * vol_j
 }
 
 /// The hydrostatic density difference rho_j^H - rho_i^H of two particles under the felt body
@@ -87,18 +84,29 @@ pub fn density_diffusion(
 /// term is (1 - gamma)/(2 gamma) (p_j - p_i)/B of it, 0.25 % for neighbours 2h = 12 mm apart
 /// under g at c0 = 11.8 m/s). `rho0_f_over_c0sq` = rho0 f / c0^2 (kg/m^4).
 #[inline(always)]
-pub fn hydrostatic_density_difference<const D: usize>(
-    rho0_f_over_c0sq: &SVector<f64, D>,
-    rij: &SVector<f64, D>,
-) -> f64 {
-    -rho0_f_over_c0sq.dot(rij)
+pub fn hydrostatic_density_difference<T: Real, const D: usize>(
+    rho0_f_over_c0sq: &[T; D],
+    rij: &[T; D],
+) -> T {
+    -dot(rho0_f_over_c0sq, rij)
+}
+
+/// a . b summed from the first component on (the order nalgebra's `dot` takes for short
+/// vectors, so that f64 results do not depend on which of the two computed them).
+#[inline(always)]
+pub fn dot<T: Real, const D: usize>(a: &[T; D], b: &[T; D]) -> T {
+    let mut s = a[0] * b[0];
+    for k in 1..D {
+        s = s + a[k] * b[k];
+    }
+    s
 }
 
 /// Symmetric pressure gradient (Monaghan 1992):
 /// dv_i/dt += -m_j (p_i/rho_i^2 + p_j/rho_j^2) grad W. Returns the scalar factor multiplying
 /// grad W.
 #[inline(always)]
-pub fn pressure_factor(m_j: f64, p_over_rho2_i: f64, p_over_rho2_j: f64) -> f64 {
+pub fn pressure_factor<T: Real>(m_j: T, p_over_rho2_i: T, p_over_rho2_j: T) -> T {
     -m_j * (p_over_rho2_i + p_over_rho2_j)
 }
 
@@ -106,14 +114,14 @@ pub fn pressure_factor(m_j: f64, p_over_rho2_i: f64, p_over_rho2_j: f64) -> f64 
 /// dv_i/dt += m_j (mu_i + mu_j) (r_ij . grad W) / (rho_i rho_j (r^2 + 0.01 h^2)) v_ij,
 /// with r_ij . grad W = F r^2. Returns the scalar factor multiplying v_ij.
 #[inline(always)]
-pub fn morris_viscosity_factor(
-    m_j: f64,
-    mu_sum: f64,
-    inv_rho_i: f64,
-    inv_rho_j: f64,
-    f_w_r2: f64,
-    inv_q: f64,
-) -> f64 {
+pub fn morris_viscosity_factor<T: Real>(
+    m_j: T,
+    mu_sum: T,
+    inv_rho_i: T,
+    inv_rho_j: T,
+    f_w_r2: T,
+    inv_q: T,
+) -> T {
     m_j * mu_sum * f_w_r2 * inv_rho_i * inv_rho_j * inv_q
 }
 
@@ -122,14 +130,14 @@ pub fn morris_viscosity_factor(
 /// dv_i/dt += -m_j Pi_ij grad W. Returns the factor multiplying grad W (zero for receding pairs;
 /// written without a branch: approaching and receding pairs are mixed at random).
 #[inline(always)]
-pub fn artificial_viscosity_factor(
-    m_j: f64,
-    alpha_c0_h: f64,
-    inv_rho_mean: f64,
-    v_dot_r: f64,
-    inv_q: f64,
-) -> f64 {
-    let mu = v_dot_r.min(0.0) * inv_q; // times h, folded into alpha_c0_h
+pub fn artificial_viscosity_factor<T: Real>(
+    m_j: T,
+    alpha_c0_h: T,
+    inv_rho_mean: T,
+    v_dot_r: T,
+    inv_q: T,
+) -> T {
+    let mu = v_dot_r.min(T::zero()) * inv_q; // times h, folded into alpha_c0_h
     m_j * alpha_c0_h * mu * inv_rho_mean
 }
 

@@ -191,6 +191,12 @@ impl<const D: usize> Kernel<D> {
         self.support
     }
 
+    /// The amplitude that turns the dimensionless profile into W (1/m^D), and 1/scale (1/m):
+    /// (1/r) dW/dr = amp f'(r/scale) / scale / r (for the pair kernel in either precision).
+    pub(crate) fn profile_constants(&self) -> (f64, f64) {
+        (self.amp, self.inv_scale)
+    }
+
     /// The amplitude that turns the dimensionless profile into W (1/m^D).
     #[inline(always)]
     fn amplitude(&self) -> f64 {
@@ -261,53 +267,187 @@ impl<const D: usize> Kernel<D> {
 }
 
 /// Profile f(s), f'(s), f''(s) of a kernel kind, s = r / scale (dimensionless), for s inside the
-/// support. With a constant `kind` the match folds away.
+/// support, in the float type `T` (f64 everywhere but the mixed-precision force loop, which
+/// takes f'(s) in f32). With a constant `kind` the match folds away; the constants are exact in
+/// both types, so the f64 profile is the same whatever `T` code computes it.
 #[inline(always)]
-fn profile(kind: KernelKind, s: f64) -> (f64, f64, f64) {
+pub(crate) fn profile<T: Real>(kind: KernelKind, s: T) -> (T, T, T) {
+    let c = T::of;
     match kind {
         KernelKind::CubicSpline => {
             // M4 = ((2 - s)^3 - 4 (1 - s)^3_+) / 4: both pieces from one expression, without a
             // branch that neighbours on either side of s = 1 would mispredict
-            let t = 2.0 - s;
-            let u = (1.0 - s).max(0.0);
+            let t = c(2.0) - s;
+            let u = (c(1.0) - s).max(c(0.0));
             (
-                0.25 * t * t * t - u * u * u,
-                -0.75 * t * t + 3.0 * u * u,
-                1.5 * t - 6.0 * u,
+                c(0.25) * t * t * t - u * u * u,
+                c(-0.75) * t * t + c(3.0) * u * u,
+                c(1.5) * t - c(6.0) * u,
             )
         }
         KernelKind::WendlandC2 => {
-            let t = 1.0 - 0.5 * s;
+            let t = c(1.0) - c(0.5) * s;
             let t2 = t * t;
             (
-                t2 * t2 * (2.0 * s + 1.0),
-                -5.0 * s * t2 * t,
-                t2 * (10.0 * s - 5.0),
+                t2 * t2 * (c(2.0) * s + c(1.0)),
+                c(-5.0) * s * t2 * t,
+                t2 * (c(10.0) * s - c(5.0)),
             )
         }
         KernelKind::Poly6 => {
             // in units of R: (1 - s^2)^3; sigma carries R^6 / R^9 etc.
-            let t = 1.0 - s * s;
-            (t * t * t, -6.0 * s * t * t, t * (30.0 * s * s - 6.0))
+            let t = c(1.0) - s * s;
+            (
+                t * t * t,
+                c(-6.0) * s * t * t,
+                t * (c(30.0) * s * s - c(6.0)),
+            )
         }
         KernelKind::Spiky => {
-            let t = 1.0 - s;
-            (t * t * t, -3.0 * t * t, 6.0 * t)
+            let t = c(1.0) - s;
+            (t * t * t, c(-3.0) * t * t, c(6.0) * t)
         }
         KernelKind::Lucy => {
-            let t = 1.0 - s;
+            let t = c(1.0) - s;
             (
-                (1.0 + 3.0 * s) * t * t * t,
-                -12.0 * s * t * t,
-                t * (36.0 * s - 12.0),
+                (c(1.0) + c(3.0) * s) * t * t * t,
+                c(-12.0) * s * t * t,
+                t * (c(36.0) * s - c(12.0)),
             )
         }
         KernelKind::Gaussian => {
             let e = (-s * s).exp();
-            (e, -2.0 * s * e, (4.0 * s * s - 2.0) * e)
+            (e, c(-2.0) * s * e, (c(4.0) * s * s - c(2.0)) * e)
         }
     }
 }
+
+/// The number types the pair equations are written for: `f64` (one pair at a time), and
+/// `wide::f32x8`, eight f32 pairs at once in SIMD lanes (the mixed-precision force loop,
+/// `[solver] precision = "mixed"`). Comparisons give a `Mask` and `select` picks by it, so
+/// the equations are written without branches on values.
+pub trait Real:
+    Copy
+    + Send
+    + Sync
+    + 'static
+    + std::ops::Add<Output = Self>
+    + std::ops::Sub<Output = Self>
+    + std::ops::Mul<Output = Self>
+    + std::ops::Div<Output = Self>
+    + std::ops::Neg<Output = Self>
+{
+    /// a lane-wise truth value
+    type Mask: Copy + std::ops::BitAnd<Output = Self::Mask>;
+    /// x rounded to this type, in every lane
+    fn of(x: f64) -> Self;
+    /// 0
+    #[inline(always)]
+    fn zero() -> Self {
+        Self::of(0.0)
+    }
+    /// 1
+    #[inline(always)]
+    fn one() -> Self {
+        Self::of(1.0)
+    }
+    /// the square root
+    fn sqrt(self) -> Self;
+    /// the larger of the two
+    fn max(self, o: Self) -> Self;
+    /// the smaller of the two
+    fn min(self, o: Self) -> Self;
+    /// e^self
+    fn exp(self) -> Self;
+    /// self < o
+    fn lt(self, o: Self) -> Self::Mask;
+    /// self > o
+    fn gt(self, o: Self) -> Self::Mask;
+    /// `t` where `m` holds, else `f`
+    fn select(m: Self::Mask, t: Self, f: Self) -> Self;
+}
+
+impl Real for f64 {
+    type Mask = bool;
+    #[inline(always)]
+    fn of(x: f64) -> Self {
+        x
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        f64::sqrt(self)
+    }
+    #[inline(always)]
+    fn max(self, o: Self) -> Self {
+        f64::max(self, o)
+    }
+    #[inline(always)]
+    fn min(self, o: Self) -> Self {
+        f64::min(self, o)
+    }
+    #[inline(always)]
+    fn exp(self) -> Self {
+        f64::exp(self)
+    }
+    #[inline(always)]
+    fn lt(self, o: Self) -> bool {
+        self < o
+    }
+    #[inline(always)]
+    fn gt(self, o: Self) -> bool {
+        self > o
+    }
+    #[inline(always)]
+    fn select(m: bool, t: Self, f: Self) -> Self {
+        if m {
+            t
+        } else {
+            f
+        }
+    }
+}
+
+/// `Real` for the SIMD vectors of f32 lanes.
+macro_rules! real_for_lanes {
+    ($($t:ty),*) => {$(
+impl Real for $t {
+    type Mask = $t;
+    #[inline(always)]
+    fn of(x: f64) -> Self {
+        <$t>::splat(x as f32)
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        <$t>::sqrt(self)
+    }
+    #[inline(always)]
+    fn max(self, o: Self) -> Self {
+        <$t>::max(self, o)
+    }
+    #[inline(always)]
+    fn min(self, o: Self) -> Self {
+        <$t>::min(self, o)
+    }
+    #[inline(always)]
+    fn exp(self) -> Self {
+        <$t>::exp(self)
+    }
+    #[inline(always)]
+    fn lt(self, o: Self) -> Self {
+        self.simd_lt(o)
+    }
+    #[inline(always)]
+    fn gt(self, o: Self) -> Self {
+        self.simd_gt(o)
+    }
+    #[inline(always)]
+    fn select(m: Self, t: Self, f: Self) -> Self {
+        m.select(t, f)
+    }
+}
+    )*};
+}
+real_for_lanes!(wide::f32x8);
 
 /// A kernel kind known at compile time (the zero-sized types in [`shape`]), so that the force
 /// loop is monomorphised per kernel.

@@ -76,6 +76,11 @@ impl<const D: usize> CellGrid<D> {
         self.cell_size
     }
 
+    /// The centre of the grid's box (m).
+    pub fn centre(&self) -> [f64; D] {
+        std::array::from_fn(|a| self.origin[a] + 0.5 * self.dims[a] as f64 * self.cell_size)
+    }
+
     /// Number of cells along each axis.
     pub fn dims(&self) -> [usize; D] {
         self.dims

@@ -2,7 +2,9 @@
 //! into the integrator's [`SimParams`](crate::sph::solver::SimParams).
 
 use crate::sph::kernel::KernelKind;
-use crate::sph::solver::{BodyForce, DensityMethod, Diffusion, Domain, Repulsion, SimParams};
+use crate::sph::solver::{
+    BodyForce, DensityMethod, Diffusion, Domain, Precision, Repulsion, SimParams,
+};
 use serde::{Deserialize, Serialize};
 
 /// How tank walls and baffles are modelled.
@@ -65,6 +67,11 @@ pub struct SolverOptions {
     /// when a particle may have moved half the skin; 0 rebuilds every step; default 0.1.
     /// Changes the rounding of the results only (the same pairs are computed)
     pub neighbour_skin: f64,
+    /// the float type of the force loop's pairs: `f64` or `mixed` (f32 pairs, f64 positions
+    /// and sums; see [`Precision`]); default f64. Unset, it is left out of a search's
+    /// fingerprint
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub precision: Option<Precision>,
     /// walls and baffles: fixed-particles (default), repulsive, reflective
     pub boundary: BoundaryMethod,
     /// fraction of normal velocity lost at a reflective wall; default 0.1
@@ -95,6 +102,7 @@ impl Default for SolverOptions {
             density_band: [0.7, 1.3],
             dt_floor_ratio: 1e-3,
             neighbour_skin: 0.1,
+            precision: None,
             boundary: BoundaryMethod::FixedParticles,
             wall_damping: 0.1,
             damping_rate: 0.0,
@@ -145,6 +153,7 @@ impl SolverOptions {
             density_band: self.density_band,
             dt_floor: self.dt_floor_ratio * self.cfl * h / c0,
             skin: self.neighbour_skin,
+            precision: self.precision.unwrap_or_default(),
         }
     }
 }

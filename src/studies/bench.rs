@@ -5,7 +5,7 @@
 use crate::scene::{BoxSource, Role, Scene, SceneBody, SceneOutput};
 use crate::sph::particles::Kind;
 use crate::sph::particles::Particles;
-use crate::sph::solver::{SimParams, Simulation, StepTimings};
+use crate::sph::solver::{Precision, SimParams, Simulation, StepTimings};
 use crate::tank::design::Design;
 use crate::tank::generator::generate;
 use serde::Serialize;
@@ -157,22 +157,33 @@ fn run<const D: usize>(
 }
 
 /// Run one case for `steps` timed steps.
-pub fn bench_case(case: &str, steps: usize) -> Result<BenchResult, String> {
+pub fn bench_case(
+    case: &str,
+    steps: usize,
+    precision: Option<Precision>,
+) -> Result<BenchResult, String> {
     let threads = rayon::current_num_threads();
+    let go = |mut p: SimParams<3>, q| {
+        if let Some(pr) = precision {
+            p.precision = pr;
+        }
+        run(case, p, q, steps, threads)
+    };
     // the seed's resolution dx = 5 mm; 2x and 4x the particle count shrink dx by 2^(1/3), 4^(1/3)
     match case {
-        "tank-3d" => tank_case::<3>(0.005).and_then(|(p, q)| run(case, p, q, steps, threads)),
-        "tank-3d-2x" => {
-            tank_case::<3>(0.005 / 2f64.cbrt()).and_then(|(p, q)| run(case, p, q, steps, threads))
-        }
-        "tank-3d-4x" => {
-            tank_case::<3>(0.005 / 4f64.cbrt()).and_then(|(p, q)| run(case, p, q, steps, threads))
-        }
+        "tank-3d" => tank_case::<3>(0.005).and_then(|(p, q)| go(p, q)),
+        "tank-3d-2x" => tank_case::<3>(0.005 / 2f64.cbrt()).and_then(|(p, q)| go(p, q)),
+        "tank-3d-4x" => tank_case::<3>(0.005 / 4f64.cbrt()).and_then(|(p, q)| go(p, q)),
         // particle counts scale about as dx^-3 (86,280 at 5 mm, walls included)
-        "tank-3d-10k" => tank_case::<3>(0.0125).and_then(|(p, q)| run(case, p, q, steps, threads)),
-        "tank-3d-1m" => tank_case::<3>(0.0019).and_then(|(p, q)| run(case, p, q, steps, threads)),
-        "tank-2d" => tank_case::<2>(0.0025).and_then(|(p, q)| run(case, p, q, steps, threads)),
-        "dambreak-3d-dsph" => dambreak_case().and_then(|(p, q)| run(case, p, q, steps, threads)),
+        "tank-3d-10k" => tank_case::<3>(0.0125).and_then(|(p, q)| go(p, q)),
+        "tank-3d-1m" => tank_case::<3>(0.0019).and_then(|(p, q)| go(p, q)),
+        "tank-2d" => tank_case::<2>(0.0025).and_then(|(mut p, q)| {
+            if let Some(pr) = precision {
+                p.precision = pr;
+            }
+            run(case, p, q, steps, threads)
+        }),
+        "dambreak-3d-dsph" => dambreak_case().and_then(|(p, q)| go(p, q)),
         _ => Err(format!(
             "unknown case {case}: use one of {}, {}",
             CASES.join(", "),

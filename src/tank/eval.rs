@@ -87,6 +87,9 @@ pub struct Metrics {
     pub kernel: String,
     /// density approach
     pub density: String,
+    /// the float type of the force loop's pairs (`f64` or `mixed`; a run with repulsive
+    /// particles computes in f64 whatever it asked for)
+    pub precision: crate::sph::solver::Precision,
     /// speed of sound used (m/s)
     pub c0: f64,
     /// fluid particles
@@ -667,6 +670,7 @@ fn summarise<const D: usize>(
         h: params.h,
         kernel: params.kernel.name().into(),
         density: params.density.name().into(),
+        precision: params.precision,
         c0: params.eos.c0,
         fluid_particles: n_fluid,
         boundary_particles: n_boundary,

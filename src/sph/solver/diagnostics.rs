@@ -129,6 +129,8 @@ impl<const D: usize> Simulation<D> {
                 + self.scratch_u8.capacity()
                 + self.cell_has_fluid.capacity())
             + (p.id.capacity() + self.scratch_u32.capacity()) * 4
+            + self.packed.capacity() * size_of::<super::pair::Partner<f32, D>>()
+            + (self.pos32.capacity() + self.acc32.capacity()) * 16
             + self.grid.heap_bytes()
             + self.lists.heap_bytes()
     }

@@ -1,11 +1,11 @@
 //! The interaction loop: summation density and the slab-parallel force loop, each pair once,
 //! added to both sides.
 
-use super::pair::PairTerms;
-use super::{DensityMethod, Diffusion, Plane, Simulation};
+use super::pair::{Packer, PairConsts, PairTerms, Partner};
+use super::slabs::{phases, run_tasks, F64Loop, MixedLoop};
+use super::{DensityMethod, Diffusion, Plane, Precision, Simulation};
 use crate::sph::kernel::{KernelKind, Shape};
 use crate::sph::neighbours::CellGrid;
-use crate::sph::pair_lists::PairLists;
 use crate::sph::particles::Kind;
 use nalgebra::SVector;
 use rayon::prelude::*;
@@ -49,97 +49,6 @@ fn neighbours_and_images<const D: usize>(
                     }
                 }
             }
-        }
-    }
-}
-
-/// What the slab tasks of the force loop share.
-struct SlabContext<'a, 'b, S: Shape, const D: usize> {
-    pairs: &'a PairTerms<'b, S, D>,
-    lists: &'a PairLists,
-    pos: &'a [SVector<f64, D>],
-    sym: &'a [Plane<D>],
-    /// squared kernel support (m^2)
-    support2: f64,
-}
-
-impl<S: Shape, const D: usize> SlabContext<'_, '_, S, D> {
-    /// Slab tasks t0..t1 of a phase (task t is slab phase + 2t); `acc` and `drho` hold the
-    /// particles from index `base` to the end of the last task's slab pair.
-    fn run_tasks(
-        &self,
-        phase: usize,
-        t0: usize,
-        t1: usize,
-        acc: &mut [SVector<f64, D>],
-        drho: &mut [f64],
-        base: usize,
-    ) {
-        if t1 - t0 == 1 {
-            self.slab(phase + 2 * t0, acc, drho, base);
-            return;
-        }
-        let mid = (t0 + t1) / 2;
-        let split = self.lists.slabs[phase + 2 * mid].first - base;
-        let (acc_l, acc_r) = acc.split_at_mut(split);
-        let (drho_l, drho_r) = drho.split_at_mut(split);
-        rayon::join(
-            || self.run_tasks(phase, t0, mid, acc_l, drho_l, base),
-            || self.run_tasks(phase, mid, t1, acc_r, drho_r, base + split),
-        );
-    }
-
-    /// The particles of slab `s`: their listed forward pairs closer than the support (added to
-    /// both sides; the partners lie in slab s or s + 1, inside `acc`/`drho`, which start at
-    /// particle `base`) and their symmetry images (added to themselves).
-    fn slab(&self, s: usize, acc: &mut [SVector<f64, D>], drho: &mut [f64], base: usize) {
-        let pairs = self.pairs;
-        let list = &self.lists.slabs[s];
-        let support2 = self.support2;
-        for k in 0..list.start.len() - 1 {
-            let i = list.first + k;
-            let (p0, p1) = (list.start[k] as usize, list.start[k + 1] as usize);
-            let (m0, m1) = (
-                list.image_start[k] as usize,
-                list.image_start[k + 1] as usize,
-            );
-            if p0 == p1 && m0 == m1 {
-                continue;
-            }
-            let xi = self.pos[i];
-            let me = pairs.particle(i, pairs.vel[i]);
-            let mut a = SVector::<f64, D>::zeros();
-            let mut d = 0.0;
-            for &j in &list.partners[p0..p1] {
-                let j = j as usize;
-                let rij = xi - self.pos[j];
-                let r2 = rij.norm_squared();
-                if r2 >= support2 {
-                    continue;
-                }
-                let other = pairs.particle(j, pairs.vel[j]);
-                if let Some(o) = pairs.pair(&me, &other, &rij, r2) {
-                    a += o.a_i;
-                    d += o.d_i;
-                    acc[j - base] += o.a_j;
-                    drho[j - base] += o.d_j;
-                }
-            }
-            for &(j, plane) in &list.images[m0..m1] {
-                let (j, plane) = (j as usize, &self.sym[plane as usize]);
-                let rij = plane.mirror_vector(&(plane.mirror_point(&xi) - self.pos[j]));
-                let r2 = rij.norm_squared();
-                if r2 >= support2 {
-                    continue;
-                }
-                let other = pairs.particle(j, plane.mirror_vector(&pairs.vel[j]));
-                if let Some(o) = pairs.pair(&me, &other, &rij, r2) {
-                    a += o.a_i;
-                    d += o.d_i;
-                }
-            }
-            acc[i - base] += a;
-            drho[i - base] += d;
         }
     }
 }
@@ -270,24 +179,31 @@ impl<const D: usize> Simulation<D> {
         let h = self.kernel.h();
         let rate = prm.density == DensityMethod::Rate;
         let p = &self.particles;
+        let (amp, inv_scale) = self.kernel.profile_constants();
+        let support = self.kernel.support();
         PairTerms {
-            kernel: self.kernel,
-            eta2: 0.01 * h * h,
-            rate,
-            delta_h_c0: if rate {
-                prm.delta * h * prm.eos.c0
-            } else {
-                0.0
+            consts: PairConsts {
+                amp,
+                inv_scale,
+                support2: support * support,
+                h2: h * h,
+                rho_ref2: 0.0,
+                eta2: 0.01 * h * h,
+                rate,
+                delta_h_c0: prm.delta * h * prm.eos.c0,
+                diffusion: rate && prm.delta * h * prm.eos.c0 > 0.0,
+                hydro: match prm.diffusion {
+                    Diffusion::Fourtakas => (prm.body.vector::<D>(self.time)
+                        * (prm.eos.rho0 / (prm.eos.c0 * prm.eos.c0)))
+                        .into(),
+                    Diffusion::MolteniColagrossi => [0.0; D],
+                },
+                alpha_c0_h: prm.alpha * prm.eos.c0 * h,
+                artificial: prm.alpha * prm.eos.c0 * h > 0.0,
+                mu_sum: 2.0 * prm.mu,
+                laminar: 2.0 * prm.mu > 0.0,
+                wall_shear: if prm.no_slip { 2.0 } else { 1.0 },
             },
-            hydro: match prm.diffusion {
-                Diffusion::Fourtakas => {
-                    prm.body.vector::<D>(self.time) * (prm.eos.rho0 / (prm.eos.c0 * prm.eos.c0))
-                }
-                Diffusion::MolteniColagrossi => SVector::zeros(),
-            },
-            alpha_c0_h: prm.alpha * prm.eos.c0 * h,
-            mu_sum: 2.0 * prm.mu,
-            wall_shear: if prm.no_slip { 2.0 } else { 1.0 },
             rep: prm.repulsion,
             kind: &p.kind,
             mass: &p.mass,
@@ -297,6 +213,42 @@ impl<const D: usize> Simulation<D> {
             pr2: &self.p_over_rho2,
             shape: std::marker::PhantomData,
         }
+    }
+
+    /// Whether this run's force loop computes its pairs in f32 (`precision = "mixed"`, and no
+    /// repulsive particles, whose force the lanes do not compute).
+    pub(super) fn mixed(&self) -> bool {
+        self.params.precision == Precision::Mixed && !self.has_repulsive
+    }
+
+    /// The packed f32 state of every particle for the mixed-precision loop, from the predicted
+    /// f64 state, and the f32 accumulators zeroed (after a summation-density pass, which
+    /// changes the predicted densities; otherwise `predict` packs in its own pass).
+    fn pack_f32(&mut self) {
+        let packer = Packer::new(&self.grid, self.params.eos.rho0);
+        let p = &self.particles;
+        let (vel, rho, inv_rho, pr2) = (
+            &self.vel_pred,
+            &self.rho_pred,
+            &self.inv_rho,
+            &self.p_over_rho2,
+        );
+        let n = p.len();
+        self.packed.resize(n, Partner::default());
+        self.pos32.resize(n, [0.0; 4]);
+        self.acc32.resize(n, [0.0; 4]);
+        self.packed
+            .par_iter_mut()
+            .zip(self.pos32.par_iter_mut())
+            .zip(self.acc32.par_iter_mut())
+            .enumerate()
+            .with_min_len(4096)
+            .for_each(|(k, ((o, x), a))| {
+                (*o, *x) = packer.pack(
+                    vel[k], rho[k], inv_rho[k], pr2[k], p.mass[k], p.kind[k], &p.pos[k],
+                );
+                *a = [0.0; 4];
+            });
     }
 
     /// The interaction loop for the kernel kind `S`. Each pair is evaluated once, by its lower
@@ -319,40 +271,65 @@ impl<const D: usize> Simulation<D> {
         // moved out for the loop (no copy) so that the pair terms can borrow the rest of self
         let mut acc_v = std::mem::take(&mut self.acc);
         let mut drho_v = std::mem::take(&mut self.drho);
+        let mixed = self.mixed();
+        if mixed && self.params.density == DensityMethod::Summation {
+            self.pack_f32();
+        }
+        let mut acc32 = std::mem::take(&mut self.acc32);
+        let prm = &self.params;
         let p = &self.particles;
         let pairs = self.pair_terms::<S>();
-        let ctx = SlabContext {
-            pairs: &pairs,
-            lists: &self.lists,
-            pos: &p.pos,
-            sym: &prm.symmetry,
-            support2: support * support,
-        };
         let acc = &mut acc_v;
         let drho = &mut drho_v;
-        acc.par_iter_mut()
-            .zip(drho.par_iter_mut())
-            .with_min_len(4096)
-            .for_each(|(a, d)| {
-                *a = SVector::zeros();
-                *d = 0.0;
-            });
-        let n_slabs = ctx.lists.slabs.len();
-        for phase in 0..2 {
-            // task t handles slab phase + 2t and writes to it and the next one
-            let tasks = n_slabs.saturating_sub(phase).div_ceil(2);
-            if tasks == 0 {
-                continue;
+        if mixed {
+            let lp = MixedLoop {
+                pairs: &pairs,
+                consts: pairs.consts.to::<super::pair::Lanes>(prm.eos.rho0),
+                pos32: &self.pos32,
+                packed: &self.packed,
+                lists: &self.lists,
+                pos: &p.pos,
+                sym: &prm.symmetry,
+                support2: support * support,
+            };
+            let out = &mut acc32;
+            for (phase, tasks, first) in phases(&self.lists) {
+                run_tasks(&lp, phase, 0, tasks, &mut out[first..], first);
             }
-            let first = ctx.lists.slabs[phase].first;
-            ctx.run_tasks(
-                phase,
-                0,
-                tasks,
-                &mut acc[first..],
-                &mut drho[first..],
-                first,
-            );
+            acc.par_iter_mut()
+                .zip(drho.par_iter_mut())
+                .zip(out.par_iter())
+                .with_min_len(4096)
+                .for_each(|((a, d), o)| {
+                    *a = SVector::from_fn(|c, _| o[c] as f64);
+                    *d = o[3] as f64;
+                });
+        } else {
+            acc.par_iter_mut()
+                .zip(drho.par_iter_mut())
+                .with_min_len(4096)
+                .for_each(|(a, d)| {
+                    *a = SVector::zeros();
+                    *d = 0.0;
+                });
+            let lp = F64Loop {
+                pairs: &pairs,
+                lists: &self.lists,
+                pos: &p.pos,
+                sym: &prm.symmetry,
+                support2: support * support,
+                repulsive: self.has_repulsive,
+            };
+            for (phase, tasks, first) in phases(&self.lists) {
+                run_tasks(
+                    &lp,
+                    phase,
+                    0,
+                    tasks,
+                    (&mut acc[first..], &mut drho[first..]),
+                    first,
+                );
+            }
         }
         let kind = &p.kind;
         let vel = &self.vel_pred;
@@ -371,5 +348,6 @@ impl<const D: usize> Simulation<D> {
             });
         self.acc = acc_v;
         self.drho = drho_v;
+        self.acc32 = acc32;
     }
 }

@@ -2,6 +2,7 @@
 //! predicted state, and the second kick with the per-particle checks.
 
 use super::diagnostics::{StepStats, FAIL_DENSITY, FAIL_DOMAIN, FAIL_NONFINITE};
+use super::pair::{Packer, Partner};
 use super::params::body_of;
 use super::{DensityMethod, Instability, Simulation};
 use crate::sph::particles::Kind;
@@ -108,40 +109,63 @@ impl<const D: usize> Simulation<D> {
         self.apply_stats(stats)
     }
 
-    /// Predicted velocity and density at the end of the step, and p/rho^2.
+    /// Predicted velocity and density at the end of the step, and p/rho^2; for the mixed
+    /// loop also its packed f32 copy and zeroed f32 accumulators, in the same pass.
     pub(super) fn predict(&mut self, dt: f64) {
+        let mixed = self.mixed();
         let rate = self.params.density == DensityMethod::Rate;
         let eos = self.params.eos;
         let p = &self.particles;
         let acc = &self.acc;
         let drho = &self.drho;
         let bodies = &self.params.bodies;
-        self.vel_pred
+        // velocity, density, 1/rho and p/rho^2 of particle i at the end of the step
+        let state = |i: usize| {
+            let kind = p.kind[i];
+            let v = match kind {
+                Kind::Fluid => p.vel[i] + acc[i] * (0.5 * dt),
+                // a moving body's velocity over the step; every other wall is at rest
+                Kind::Fixed if body_of(bodies, p.group[i]).is_some() => p.vel[i],
+                _ => SVector::zeros(),
+            };
+            let mut r = if rate {
+                p.rho[i] + 0.5 * dt * drho[i]
+            } else {
+                p.rho[i]
+            };
+            if kind == Kind::Fixed {
+                r = r.max(eos.rho0);
+            }
+            let ir = 1.0 / r;
+            (v, r, ir, eos.pressure(r) * (ir * ir))
+        };
+        let f64_state = self
+            .vel_pred
             .par_iter_mut()
             .zip(self.rho_pred.par_iter_mut())
             .zip(self.p_over_rho2.par_iter_mut())
             .zip(self.inv_rho.par_iter_mut())
             .enumerate()
-            .with_min_len(512)
-            .for_each(|(i, (((vp, rp), pr), ir))| {
-                let kind = p.kind[i];
-                *vp = match kind {
-                    Kind::Fluid => p.vel[i] + acc[i] * (0.5 * dt),
-                    // a moving body's velocity over the step; every other wall is at rest
-                    Kind::Fixed if body_of(bodies, p.group[i]).is_some() => p.vel[i],
-                    _ => SVector::zeros(),
-                };
-                let mut r = if rate {
-                    p.rho[i] + 0.5 * dt * drho[i]
-                } else {
-                    p.rho[i]
-                };
-                if kind == Kind::Fixed {
-                    r = r.max(eos.rho0);
-                }
-                *rp = r;
-                *ir = 1.0 / r;
-                *pr = eos.pressure(r) * (*ir * *ir);
+            .with_min_len(512);
+        if !mixed {
+            f64_state.for_each(|(i, (((vp, rp), pr), ir))| {
+                (*vp, *rp, *ir, *pr) = state(i);
+            });
+            return;
+        }
+        let n = p.len();
+        let packer = Packer::new(&self.grid, eos.rho0);
+        self.packed.resize(n, Partner::default());
+        self.pos32.resize(n, [0.0; 4]);
+        self.acc32.resize(n, [0.0; 4]);
+        f64_state
+            .zip(self.packed.par_iter_mut())
+            .zip(self.pos32.par_iter_mut())
+            .zip(self.acc32.par_iter_mut())
+            .for_each(|((((i, (((vp, rp), pr), ir)), pk), x), a)| {
+                (*vp, *rp, *ir, *pr) = state(i);
+                (*pk, *x) = packer.pack(*vp, *rp, *ir, *pr, p.mass[i], p.kind[i], &p.pos[i]);
+                *a = [0.0; 4];
             });
     }
 

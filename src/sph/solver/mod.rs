@@ -15,10 +15,11 @@ mod forces;
 mod integration;
 mod pair;
 mod params;
+mod slabs;
 
 pub use params::{
-    BodyForce, DensityMethod, Diffusion, Domain, Instability, MovingBody, Plane, Repulsion,
-    SimParams, Wall,
+    BodyForce, DensityMethod, Diffusion, Domain, Instability, MovingBody, Plane, Precision,
+    Repulsion, SimParams, Wall,
 };
 
 use crate::sph::kernel::Kernel;
@@ -102,6 +103,14 @@ pub struct Simulation<const D: usize> {
     p_over_rho2: Vec<f64>,
     /// 1/rho of the predicted density
     inv_rho: Vec<f64>,
+    /// the predicted state packed in f32 for the mixed-precision force loop (empty in f64)
+    packed: Vec<pair::Partner<f32, D>>,
+    /// the positions relative to the grid's centre in f32, for the mixed loop (empty in f64)
+    pos32: Vec<[f32; 4]>,
+    /// the mixed loop's f32 accumulators of acceleration and density rate (empty in f64)
+    acc32: Vec<[f32; 4]>,
+    /// whether any particle is a repulsive one (their pairs are computed in f64)
+    has_repulsive: bool,
     /// per grid cell: does it hold a fluid particle (lets wall particles far from the liquid
     /// skip their neighbour loop)
     cell_has_fluid: Vec<bool>,
@@ -115,6 +124,7 @@ impl<const D: usize> Simulation<D> {
     pub fn new(params: SimParams<D>, particles: Particles<D>) -> Result<Self, Instability> {
         let kernel = Kernel::<D>::new(params.kernel, params.h);
         let n = particles.len();
+        let has_repulsive = particles.kind.contains(&Kind::Repulsive);
         let mut sim = Simulation {
             // cells of one list radius (support + skin): with half-size cells the row-trimmed
             // query scans fewer candidates, but on the 3D tank it was not faster (bench tank-3d,
@@ -137,6 +147,10 @@ impl<const D: usize> Simulation<D> {
             rho_pred: vec![0.0; n],
             p_over_rho2: vec![0.0; n],
             inv_rho: vec![0.0; n],
+            packed: Vec::new(),
+            pos32: Vec::new(),
+            acc32: Vec::new(),
+            has_repulsive,
             cell_has_fluid: Vec::new(),
             scratch_k: Vec::with_capacity(n),
             scratch_u8: Vec::with_capacity(n),
@@ -252,6 +266,22 @@ mod tests {
         cloud_with(true)
     }
 
+    /// The cloud computed in mixed precision: its repulsive particles made fixed boundary
+    /// particles (the mixed loop computes fixed boundaries only; with repulsive particles a
+    /// run keeps the f64 loop, tested below).
+    fn mixed_cloud() -> Simulation<3> {
+        let sim = cloud_with(true);
+        let mut prm = sim.params.clone();
+        prm.precision = Precision::Mixed;
+        let mut p = sim.particles.clone();
+        for k in p.kind.iter_mut() {
+            if *k == Kind::Repulsive {
+                *k = Kind::Fixed;
+            }
+        }
+        Simulation::new(prm, p).unwrap()
+    }
+
     /// The cloud, with or without its symmetry plane.
     fn cloud_with(symmetry: bool) -> Simulation<3> {
         let dx = 0.01;
@@ -334,6 +364,7 @@ mod tests {
             density_band: [0.5, 1.5],
             dt_floor: 1e-12,
             skin: 0.1,
+            precision: Precision::F64,
         };
         Simulation::new(prm, p).unwrap()
     }
@@ -533,6 +564,70 @@ mod tests {
         let viscous = h * h * sim.params.eos.rho0 / sim.params.mu;
         let want = cfl.min(force).min(viscous);
         assert_eq!(sim.dt, sim.params.cfl * want);
+    }
+
+    /// The mixed-precision loop (f32 pairs, eight lanes, f32 accumulators; images in f64)
+    /// equals the textbook sums to f32 rounding: within 5e-6 of the largest acceleration and
+    /// density rate (3.6e-7 and 1.9e-7 measured; a missing or doubled term, or the pairs of a
+    /// particle's last, partly filled lanes left out, is off by 1e-2 or more), with the
+    /// symmetry plane, the walls and the Fourtakas diffusion on.
+    #[test]
+    fn mixed_pair_loop_matches_the_textbook_equations() {
+        let sim = mixed_cloud();
+        assert!(sim.mixed());
+        let p = &sim.particles;
+        let reference: Vec<_> = (0..p.len()).map(|i| textbook_sums(&sim, i)).collect();
+        let scale_a = reference.iter().map(|r| r.0.norm()).fold(0.0, f64::max);
+        let scale_d = reference.iter().map(|r| r.1.abs()).fold(0.0, f64::max);
+        assert!(scale_a > 1.0 && scale_d > 1.0, "the cloud must move");
+        let (mut worst_a, mut worst_d) = (0.0f64, 0.0f64);
+        for (i, (a, d)) in reference.iter().enumerate() {
+            let ea = (sim.acc[i] - a).norm() / scale_a;
+            let ed = (sim.drho[i] - d).abs() / scale_d;
+            assert!(
+                ea <= 5e-6 && ed <= 5e-6,
+                "particle {i} ({:?}): acceleration {:?} vs textbook {a:?}, density rate {} vs {d}",
+                p.kind[i],
+                sim.acc[i],
+                sim.drho[i]
+            );
+            worst_a = worst_a.max(ea);
+            worst_d = worst_d.max(ed);
+        }
+        // and it is f32, not f64: the errors are of f32 rounding, not zero
+        assert!(worst_a > 1e-9 && worst_d > 1e-9, "{worst_a:e} {worst_d:e}");
+    }
+
+    /// A run with repulsive particles keeps the f64 loop whatever `precision` says, and gives
+    /// the f64 run's results bit for bit.
+    #[test]
+    fn repulsive_particles_keep_the_f64_loop() {
+        let f64_run = cloud();
+        let mut prm = f64_run.params.clone();
+        prm.precision = Precision::Mixed;
+        let mixed = Simulation::new(prm, cloud_with(true).particles.clone()).unwrap();
+        assert!(!mixed.mixed());
+        assert_eq!(f64_run.acc, mixed.acc);
+        assert_eq!(f64_run.drho, mixed.drho);
+    }
+
+    /// The mixed loop gives bit-identical results on 1 and 3 threads.
+    #[test]
+    fn mixed_forces_do_not_depend_on_the_thread_count() {
+        let run = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| {
+                let mut sim = mixed_cloud();
+                for _ in 0..5 {
+                    sim.step().unwrap();
+                }
+                (sim.acc.clone(), sim.drho.clone(), sim.particles.pos.clone())
+            })
+        };
+        assert_eq!(run(1), run(3));
     }
 
     /// The force loop gives bit-identical results on 1 and 3 threads.

@@ -229,6 +229,24 @@ pub struct SimParams<const D: usize> {
     /// skin of the pair lists as a fraction of the kernel support (0: the particles are sorted
     /// and the lists rebuilt every step; see [`crate::sph::pair_lists`])
     pub skin: f64,
+    /// the float type of the force loop's pairs
+    pub precision: Precision,
+}
+
+/// The float type the force loop computes its pairs in. Positions, the integration and every
+/// sum over a particle's pairs stay f64 in both.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Precision {
+    /// every pair in f64
+    #[default]
+    F64,
+    /// each pair in f32 (DualSPHysics's approach): the pair vector r_ij is the difference of
+    /// the f64 positions rounded to f32, so its precision does not depend on where in the
+    /// domain the pair is; velocities, densities (as deviations from rho0), p/rho^2 and masses
+    /// are rounded to f32; eight pairs of a particle at a time in SIMD lanes. Scenes with
+    /// repulsive particles compute in f64
+    Mixed,
 }
 
 /// A diagnosed instability: what went wrong, where and when.
