@@ -49,7 +49,7 @@ impl<T: Copy + Default, const D: usize> Default for Partner<T, D> {
 }
 
 /// The SIMD vector of the mixed-precision loop: eight f32 lanes (`wide` computes them as two
-/// SSE registers, or one AVX register where the build targets AVX). Sixteen lanes were slower
+/// SSE vectors in the portable build). Sixteen lanes were slower
 /// on the 3D tank and the dam break (`sloshing-opt bench`: more empty lanes at the end of a
 /// particle's partners).
 pub(super) type Lanes = wide::f32x8;

@@ -241,11 +241,12 @@ pub enum Precision {
     /// every pair in f64
     #[default]
     F64,
-    /// each pair in f32 (DualSPHysics's approach): the pair vector r_ij is the difference of
-    /// the f64 positions rounded to f32, so its precision does not depend on where in the
-    /// domain the pair is; velocities, densities (as deviations from rho0), p/rho^2 and masses
-    /// are rounded to f32; eight pairs of a particle at a time in SIMD lanes. Scenes with
-    /// repulsive particles compute in f64
+    /// each pair in f32, positions and the integration in f64 (DualSPHysics's approach): the
+    /// force loop reads the positions relative to the grid's centre rounded to f32 (at most
+    /// 2^-24 of the half extent off, whatever the coordinates of the tank), velocities,
+    /// densities (as deviations from rho0), p/rho^2 and masses rounded to f32; eight pairs of
+    /// a particle at a time in SIMD lanes, the sums in f32. Scenes with repulsive particles
+    /// compute in f64
     Mixed,
 }
 

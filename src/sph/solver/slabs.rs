@@ -20,9 +20,9 @@ use crate::sph::kernel::Shape;
 use crate::sph::pair_lists::PairLists;
 use nalgebra::SVector;
 
-/// Pairs at a time in the mixed-precision loop: eight f32 lanes (one AVX2 register, two SSE
-/// ones). Fixed, not taken from the machine, so that a run gives the same results on every
-/// x86-64 CPU.
+/// Pairs at a time in the mixed-precision loop: eight f32 lanes (`wide::f32x8`, two 4-wide
+/// SSE vectors in the portable build). Fixed, not taken from the machine, so that a run gives
+/// the same results on every x86-64 CPU.
 pub(super) const MIXED_LANES: usize = 8;
 
 /// What one slab task writes: the particles from some index on.
@@ -235,8 +235,9 @@ impl<S: Shape, const D: usize> SlabLoop for MixedLoop<'_, '_, S, D> {
 }
 
 /// One slab of the mixed loop, compiled for the baseline x86-64 and for AVX2 (chosen at run
-/// time; no `target-cpu` setting needed). Rust does not fuse multiplies and adds by itself,
-/// so both builds give the same results to the bit.
+/// time; no `target-cpu` setting needed; the AVX2 build gains the three-operand encoding, the
+/// lanes stay 4-wide vectors as `wide` chose them at compile time). Rust does not fuse
+/// multiplies and adds by itself, so both builds give the same results to the bit.
 #[multiversion::multiversion(targets("x86_64+avx+avx2+fma"))]
 fn mixed_slab<S: Shape, const D: usize>(
     lp: &MixedLoop<'_, '_, S, D>,
