@@ -33,6 +33,29 @@ pub struct SlabList {
     pub images: Vec<(u32, u8)>,
 }
 
+impl SlabList {
+    /// Number of particles of the slab.
+    pub fn len(&self) -> usize {
+        self.start.len().saturating_sub(1)
+    }
+
+    /// Whether the slab holds no particle.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Particle k of the slab: its sorted index, forward partners and symmetry images.
+    #[inline(always)]
+    pub fn particle(&self, k: usize) -> (usize, &[u32], &[(u32, u8)]) {
+        let (p0, p1) = (self.start[k] as usize, self.start[k + 1] as usize);
+        let (m0, m1) = (
+            self.image_start[k] as usize,
+            self.image_start[k + 1] as usize,
+        );
+        (self.first + k, &self.partners[p0..p1], &self.images[m0..m1])
+    }
+}
+
 /// Pair lists of all slabs, with the buffers kept between builds (a rebuild allocates only
 /// when a slab's lists grow beyond what they have held before).
 #[derive(Clone, Debug, Default)]

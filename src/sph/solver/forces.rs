@@ -281,6 +281,18 @@ impl<const D: usize> Simulation<D> {
         let pairs = self.pair_terms::<S>();
         let acc = &mut acc_v;
         let drho = &mut drho_v;
+        let (kind, vel) = (&p.kind, &self.vel_pred);
+        // the body force (and the relaxation) on the liquid; wall particles do not move
+        let body_force = |i: usize, a: &mut SVector<f64, D>| {
+            if kind[i] == Kind::Fluid {
+                *a += body;
+                if relax > 0.0 {
+                    *a -= vel[i] * relax;
+                }
+            } else {
+                *a = SVector::zeros();
+            }
+        };
         if mixed {
             let lp = MixedLoop {
                 pairs: &pairs,
@@ -296,13 +308,16 @@ impl<const D: usize> Simulation<D> {
             for (phase, tasks, first) in phases(&self.lists) {
                 run_tasks(&lp, phase, 0, tasks, &mut out[first..], first);
             }
+            // the f32 sums into the f64 arrays, with the body force, in one pass
             acc.par_iter_mut()
                 .zip(drho.par_iter_mut())
                 .zip(out.par_iter())
+                .enumerate()
                 .with_min_len(4096)
-                .for_each(|((a, d), o)| {
+                .for_each(|(i, ((a, d), o))| {
                     *a = SVector::from_fn(|c, _| o[c] as f64);
                     *d = o[3] as f64;
+                    body_force(i, a);
                 });
         } else {
             acc.par_iter_mut()
@@ -330,22 +345,11 @@ impl<const D: usize> Simulation<D> {
                     first,
                 );
             }
+            acc.par_iter_mut()
+                .enumerate()
+                .with_min_len(4096)
+                .for_each(|(i, a)| body_force(i, a));
         }
-        let kind = &p.kind;
-        let vel = &self.vel_pred;
-        acc.par_iter_mut()
-            .enumerate()
-            .with_min_len(4096)
-            .for_each(|(i, a)| {
-                if kind[i] == Kind::Fluid {
-                    *a += body;
-                    if relax > 0.0 {
-                        *a -= vel[i] * relax;
-                    }
-                } else {
-                    *a = SVector::zeros();
-                }
-            });
         self.acc = acc_v;
         self.drho = drho_v;
         self.acc32 = acc32;

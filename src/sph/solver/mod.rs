@@ -611,41 +611,35 @@ mod tests {
         assert_eq!(f64_run.drho, mixed.drho);
     }
 
+    /// Five steps of the simulation `make` builds, on `threads` threads: accelerations,
+    /// density rates and positions.
+    #[allow(clippy::type_complexity)]
+    fn five_steps_on(
+        threads: usize,
+        make: fn() -> Simulation<3>,
+    ) -> (Vec<SVector<f64, 3>>, Vec<f64>, Vec<SVector<f64, 3>>) {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let mut sim = make();
+            for _ in 0..5 {
+                sim.step().unwrap();
+            }
+            (sim.acc.clone(), sim.drho.clone(), sim.particles.pos.clone())
+        })
+    }
+
     /// The mixed loop gives bit-identical results on 1 and 3 threads.
     #[test]
     fn mixed_forces_do_not_depend_on_the_thread_count() {
-        let run = |threads: usize| {
-            let pool = rayon::ThreadPoolBuilder::new()
-                .num_threads(threads)
-                .build()
-                .unwrap();
-            pool.install(|| {
-                let mut sim = mixed_cloud();
-                for _ in 0..5 {
-                    sim.step().unwrap();
-                }
-                (sim.acc.clone(), sim.drho.clone(), sim.particles.pos.clone())
-            })
-        };
-        assert_eq!(run(1), run(3));
+        assert_eq!(five_steps_on(1, mixed_cloud), five_steps_on(3, mixed_cloud));
     }
 
     /// The force loop gives bit-identical results on 1 and 3 threads.
     #[test]
     fn forces_do_not_depend_on_the_thread_count() {
-        let run = |threads: usize| {
-            let pool = rayon::ThreadPoolBuilder::new()
-                .num_threads(threads)
-                .build()
-                .unwrap();
-            pool.install(|| {
-                let mut sim = cloud();
-                for _ in 0..5 {
-                    sim.step().unwrap();
-                }
-                (sim.acc.clone(), sim.drho.clone(), sim.particles.pos.clone())
-            })
-        };
-        assert_eq!(run(1), run(3));
+        assert_eq!(five_steps_on(1, cloud), five_steps_on(3, cloud));
     }
 }

@@ -115,21 +115,16 @@ impl<S: Shape, const D: usize> SlabLoop for F64Loop<'_, '_, S, D> {
         let pairs = self.pairs;
         let list = &self.lists.slabs[s];
         let support2 = self.support2;
-        for k in 0..list.start.len() - 1 {
-            let i = list.first + k;
-            let (p0, p1) = (list.start[k] as usize, list.start[k + 1] as usize);
-            let (m0, m1) = (
-                list.image_start[k] as usize,
-                list.image_start[k + 1] as usize,
-            );
-            if p0 == p1 && m0 == m1 {
+        for k in 0..list.len() {
+            let (i, partners, imgs) = list.particle(k);
+            if partners.is_empty() && imgs.is_empty() {
                 continue;
             }
             let xi = self.pos[i];
             let me = pairs.particle(i, pairs.vel[i]);
             let mut a = SVector::<f64, D>::zeros();
             let mut d = 0.0;
-            for &j in &list.partners[p0..p1] {
+            for &j in partners {
                 let j = j as usize;
                 let rij = xi - self.pos[j];
                 let r2 = rij.norm_squared();
@@ -157,15 +152,7 @@ impl<S: Shape, const D: usize> SlabLoop for F64Loop<'_, '_, S, D> {
                 acc[j - base] += SVector::from(o.a_j);
                 drho[j - base] += o.d_j;
             }
-            let (a, d) = images(
-                pairs,
-                &list.images[m0..m1],
-                self.sym,
-                self.pos,
-                i,
-                support2,
-                (a, d),
-            );
+            let (a, d) = images(pairs, imgs, self.sym, self.pos, i, support2, (a, d));
             acc[i - base] += a;
             drho[i - base] += d;
         }
@@ -262,14 +249,9 @@ impl<S: Shape, const D: usize> MixedLoop<'_, '_, S, D> {
         let list = &self.lists.slabs[s];
         let support2 = self.support2 as f32;
         let mut buf = [0u32; BLOCK + L];
-        for k in 0..list.start.len() - 1 {
-            let i = list.first + k;
-            let (p0, p1) = (list.start[k] as usize, list.start[k + 1] as usize);
-            let (m0, m1) = (
-                list.image_start[k] as usize,
-                list.image_start[k + 1] as usize,
-            );
-            if p0 == p1 && m0 == m1 {
+        for k in 0..list.len() {
+            let (i, partners, imgs) = list.particle(k);
+            if partners.is_empty() && imgs.is_empty() {
                 continue;
             }
             let xi = self.pos32[i];
@@ -278,7 +260,7 @@ impl<S: Shape, const D: usize> MixedLoop<'_, '_, S, D> {
             // buf[..m]: partners within the support not yet computed (fewer than L between
             // blocks)
             let mut m = 0;
-            for block in list.partners[p0..p1].chunks(BLOCK) {
+            for block in partners.chunks(BLOCK) {
                 for &j in block {
                     let xj = &self.pos32[j as usize];
                     let mut r2 = 0f32;
@@ -304,7 +286,7 @@ impl<S: Shape, const D: usize> MixedLoop<'_, '_, S, D> {
             }
             let (ai, di) = images(
                 self.pairs,
-                &list.images[m0..m1],
+                imgs,
                 self.sym,
                 self.pos,
                 i,
