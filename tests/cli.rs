@@ -381,3 +381,54 @@ fn eval_precision_is_chosen_reported_and_checked() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("precision") && err.contains("mixed"), "{err}");
 }
+
+/// `[[output.sensor]]` of a design: `sensors.csv` at the sensor rate, the right wall's sensor
+/// starting at the hydrostatic pressure of its depth (the tank starts hydrostatic), the
+/// figures in metrics.json; a bad sensor is refused by key before anything runs; a design
+/// without sensors writes no sensors.csv.
+#[test]
+fn design_sensors_write_readings_and_figures() {
+    let dir = tempfile::tempdir().unwrap();
+    let with = GOOD.replace(
+        "[resolution]",
+        "[output]\nsensor_rate = 1000.0\n[[output.sensor]]\nname = \"right\"\npoint = [0.37, 0.02]\nnormal = [-1.0, 0.0]\ndiameter = 0.01\n[resolution]",
+    );
+    let file = dir.path().join("s.toml");
+    std::fs::write(&file, &with).unwrap();
+    let out = dir.path().join("out");
+    let st = bin()
+        .args(["eval", "--quiet", "--dim", "2", "--out"])
+        .arg(&out)
+        .arg(&file)
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let t = sloshing_opt::io::csv::Table::read(&out.join("sensors.csv")).unwrap();
+    assert_eq!(t.header, vec!["t", "right"]);
+    // t = 0 and every ms to 10 ms
+    assert_eq!(t.rows.len(), 11, "{:?}", t.rows);
+    let p0: f64 = t.rows[0][1].parse().unwrap();
+    // fill 0.25 x 0.14 = 0.035 m, the sensor 0.02 m above the floor; the extrapolation to
+    // the face also carries the felt lateral a = 1.6 m/s^2 over the few mm from the liquid
+    // next to the wall (measured +3.3 %)
+    let want = 1000.0 * 9.81 * 0.015;
+    assert!(p0 > want && p0 < 1.05 * want, "{p0} vs {want}");
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("metrics.json")).unwrap()).unwrap();
+    assert_eq!(m["sensors"][0]["name"], "right");
+    assert!(m["sensors"][0]["peak"].as_f64().unwrap() >= p0);
+    std::fs::write(&file, GOOD).unwrap();
+    let out2 = dir.path().join("out2");
+    assert!(bin()
+        .args(["eval", "--quiet", "--dim", "2", "--out"])
+        .arg(&out2)
+        .arg(&file)
+        .status()
+        .unwrap()
+        .success());
+    assert!(!out2.join("sensors.csv").exists());
+    refused(
+        &with.replace("diameter = 0.01", "diameter = -1.0"),
+        "output.sensor[0].diameter",
+    );
+}

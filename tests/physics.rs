@@ -517,7 +517,9 @@ fn steady_tilt_and_free_sloshing_period() {
 /// The load on a baffle: a full-height baffle in the middle of a tank held at a = 0.5 m/s^2
 /// until the liquid settles (relaxation to 4 s) carries the felt force of the compartment it
 /// holds back, M_c a = rho0 W h0 L_c a (the hydrostatic difference rho0 g W (hL^2 - hR^2)/2 of
-/// its two tilted faces). Measured: 1.857 N against 1.890 N (-1.75 %).
+/// its two tilted faces). Measured: 1.857 N against 1.890 N (-1.75 %). Its highest face
+/// pressure is the hydrostatic one at the foot of the deeper face (measured: 704.7 Pa against
+/// 707.2 Pa, -0.35 %).
 #[test]
 fn baffle_holds_its_compartment_on_the_steady_tilt() {
     let a = 0.5;
@@ -553,5 +555,25 @@ fn baffle_holds_its_compartment_on_the_steady_tilt() {
     assert!(
         peak.peak_force >= force && peak.peak_pressure > 0.0,
         "{peak:?}"
+    );
+    // the highest face pressure while held: the foot of the baffle's left face, under the
+    // left compartment's tilted surface, h0 + (a/g) Lc/2 at the face, read at the lowest face
+    // point (half a row above the floor)
+    let pmax: Vec<f64> = t
+        .rows
+        .iter()
+        .filter(|r| r[0].parse::<f64>().unwrap() >= 4.0)
+        .map(|r| r[2].parse().unwrap())
+        .collect();
+    let pmax = pmax.iter().sum::<f64>() / pmax.len() as f64;
+    let z0 = 0.5 * g.baffle_height / (g.baffle_height / g.dx).round();
+    let want_p = 1000.0 * 9.81 * (g.fill_height + a / 9.81 * lc / 2.0 - z0);
+    println!(
+        "baffle face pressure on the steady tilt: {pmax:.2} Pa against {want_p:.2} Pa ({:+.2} %)",
+        100.0 * (pmax / want_p - 1.0)
+    );
+    assert!(
+        (pmax / want_p - 1.0).abs() < 0.03,
+        "{pmax} Pa against {want_p} Pa"
     );
 }

@@ -86,7 +86,7 @@ fn col(name: &str) -> usize {
 
 /// The columns of evaluations.csv, in order (checked against a written file by
 /// `killed_search_resumes_without_duplicates`).
-const COLUMNS: [&str; 37] = [
+const COLUMNS: [&str; 39] = [
     "index",
     "role",
     "design",
@@ -116,6 +116,8 @@ const COLUMNS: [&str; 37] = [
     "integrated_sloshing",
     "peak_surface_over_l",
     "peak_sloshing_force",
+    "peak_baffle_force",
+    "peak_baffle_pressure",
     "objective",
     "status",
     "message",
@@ -307,6 +309,39 @@ fn nelder_mead_search_spends_its_budget() {
     assert!(ran.iter().any(|r| r[3] == "1") && ran.iter().any(|r| r[3] == "2"));
     let report = std::fs::read_to_string(out.join("report.md")).unwrap();
     assert!(report.contains("Ranked candidates") && report.contains("Verification"));
+}
+
+/// Every ran candidate carries its baffle loads; a baffle force cap below every candidate's
+/// load gives each the penalty objective, says why, and leaves the no-baffle tank alone.
+#[test]
+fn baffle_loads_are_recorded_and_capped() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = search_text("").replace(
+        "[objective]\nvolume_weight = 0.5",
+        "[objective]\nvolume_weight = 0.5\nbaffle_force_cap = 1e-6\npenalty = 7",
+    );
+    let file = setup(dir.path(), &text);
+    let out = dir.path().join("cap");
+    assert!(quiet_search(&file, &out, &[]).success());
+    let rows = rows(&out.join("evaluations.csv"));
+    let mut capped = 0;
+    for r in rows.iter().filter(|r| r[col("status")] == "ok") {
+        let force = &r[col("peak_baffle_force")];
+        if r[col("realised_count")] == "0" {
+            assert!(force.is_empty(), "no baffles, no load: {r:?}");
+            assert_ne!(r[col("objective")], "7");
+        } else {
+            let f: f64 = force.parse().unwrap();
+            let p: f64 = r[col("peak_baffle_pressure")].parse().unwrap();
+            assert!(f > 1e-6 && p > 0.0, "{r:?}");
+            assert_eq!(r[col("objective")], "7", "{r:?}");
+            assert!(r[col("message")].contains("baffle_force_cap"), "{r:?}");
+            capped += 1;
+        }
+    }
+    assert!(capped >= 4, "{capped} capped rows");
+    let report = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(report.contains("baffle force cap 0.000001 N"), "{report}");
 }
 
 /// The swarm spends its share of the budget, the Nelder-Mead polish the rest with the swarm's

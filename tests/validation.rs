@@ -5,10 +5,10 @@
 //! Limits: the SPH front of an instantly released column runs ahead of the experiment (whose
 //! front lags from T ~ 0.4 on; Koshizuka & Oka's MPS simulation of the same idealised release
 //! runs ahead too); the transcriptions scatter 1-3 %. In the acceptance windows (front: Z > 1.2,
-//! T <= 3; column: tau <= 3) we measured 8.4 % (front) and 2.5 % (column, gauge 3 dx off the
-//! wall) with the defaults at a/20 and a volume drift of 9.3e-4 (c0 = 15 x the expected speed,
-//! see the scene); we assert 10 %, 5 % (the acceptance's bound) and 1e-3 (the acceptance's
-//! bound). The run is bit-identical on any thread count, so the drift bound is not flaky.
+//! T <= 3; column: tau <= 3) we measured 8.2 % (front) and 2.8 % (column, gauge 3 dx off the
+//! wall) with the defaults at a/20 (hydrostatic start, Fourtakas diffusion) and a volume drift
+//! of 6.3e-4 (c0 = 20 x the expected speed, see the scene); we assert 10 %, 5 % (the
+//! acceptance's bound) and 1e-3 (the acceptance's bound). The run is bit-identical on any thread count, so the drift bound is not flaky.
 
 use sloshing_opt::sph::kernel::KernelKind;
 use sloshing_opt::sph::solver::DensityMethod;
@@ -42,8 +42,8 @@ fn dambreak_2d_matches_martin_moyce() {
         100.0 * r.front_speed_rel_error
     );
     assert_eq!(r.status, "ok");
-    // the front speed at this coarse dx already meets issue 14's 5 % (measured -1.6 %); the
-    // front against MPS (4.7 % here) is checked at the full dx by the ignored test below
+    // the front speed at this coarse dx already meets issue 14's 5 % (measured -0.6 %); the
+    // front against MPS (5.0 % here) is checked at the full dx by the ignored test below
     assert!(
         r.front_speed_rel_error.abs() < 0.05,
         "front speed {:+.3}",
@@ -104,7 +104,7 @@ fn dambreak_2d_front_meets_the_mps_run_and_the_experiments_speed() {
 
 /// Dam break over a ramp at the coarse dx = L/50 (the full case is `sloshing-opt validate ramp`):
 /// no particle gets into the ramp, the front stays behind Ritter's frictionless bound, the
-/// column drains, and the volume holds within the acceptance's 0.1 % (measured 6.5e-4).
+/// column drains, and the volume holds within the acceptance's 0.1 % (measured 6.2e-4).
 #[test]
 fn ramp_holds_its_liquid_and_bounds() {
     use sloshing_opt::studies::validation::ramp::{ramp_run, RampGeometry};
@@ -155,7 +155,7 @@ fn ramp_holds_its_liquid_and_bounds() {
 /// Droplet into a pool, 2D at dx = 1 mm (the full case is `sloshing-opt validate droplet-2d`): the
 /// lattice and the set-up are mirror-symmetric about the centre, so the surface must stay
 /// symmetric (measured: equal to the printed 1e-6 m); the drop digs a crater shallower than
-/// the pool; the volume holds within 0.1 % (measured 8.4e-4).
+/// the pool; the volume holds within 0.1 % (measured 5.8e-4).
 #[test]
 fn droplet_crater_is_symmetric() {
     use sloshing_opt::studies::validation::droplet::{droplet_run, DropletGeometry};
@@ -184,7 +184,8 @@ fn droplet_crater_is_symmetric() {
     );
     assert_eq!(r.status, "ok", "{:?}", r.failure);
     // measured at dx = 1 mm: 8.02 mm (results/validation/droplet-2d, ladder row 1.00 mm; 9.26 mm
-    // at 0.5 mm); the band is that value +-25 %
+    // at 0.5 mm; uniform start, Molteni-Colagrossi), 7.84 mm with the hydrostatic pool and
+    // Fourtakas diffusion; the band is 8 mm +-25 %
     assert!(
         r.crater_depth > 0.006 && r.crater_depth < 0.010,
         "crater {} m, measured 8.02 mm",
@@ -197,4 +198,39 @@ fn droplet_crater_is_symmetric() {
         "volume drift {}",
         r.max_volume_drift
     );
+}
+
+/// Dam-break wall pressure (Buchner 2002) at the quick H/40 (the full case is `sloshing-opt
+/// validate pressure-2d`), the default diffusion (Fourtakas): the wall's sensor P1 is dry until
+/// the wave arrives and then within 10 % of the measured arrival time, P2 higher up the wall is
+/// reached later, and the 2 kHz readings after the impact are not noise-dominated:
+/// sample-to-sample noise below 0.05 rho g H (measured: arrival 2.66 against 2.48, noise
+/// 0.015). The
+/// pressure after the impact is half the measured one at this dx and at H/80 (see
+/// results/validation/pressure-2d/report.md): reported, not asserted.
+#[test]
+fn dambreak_wall_pressure_arrives_with_the_measured_wave() {
+    use sloshing_opt::studies::validation::pressure::{measured, pressure_run, variants};
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let dir = tempfile::tempdir().unwrap();
+    let meas = measured(&root.join("designs/validation/data")).unwrap();
+    let r = pressure_run(
+        &root.join("designs/validation/pressure-2d.toml"),
+        Some(0.015),
+        variants()[0],
+        &meas,
+        &dir.path().join("p"),
+    )
+    .unwrap();
+    println!(
+        "P1 arrival {:?}, peak {:.3} at {:.3}, after {:.3}, noise {:.4}; P2 arrival {:?}",
+        r.p1.arrival, r.p1.peak, r.p1.peak_time, r.p1.mean_after, r.p1_noise, r.p2.arrival
+    );
+    assert_eq!(r.status, "ok", "{:?}", r.failure);
+    let before: Vec<_> = r.curve.iter().filter(|c| c.0 < 2.0).collect();
+    assert!(!before.is_empty() && before.iter().all(|c| c.1 == 0.0 && c.2 == 0.0));
+    let a = r.p1.arrival.expect("P1 never wetted");
+    assert!((a / 2.478 - 1.0).abs() < 0.1, "P1 arrival {a}");
+    assert!(r.p2.arrival.is_some_and(|a2| a2 > a), "{:?}", r.p2.arrival);
+    assert!(r.p1_noise < 0.05, "noise {}", r.p1_noise);
 }

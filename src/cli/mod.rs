@@ -74,18 +74,20 @@ pub enum Command {
     /// Validate against experiments and exact solutions (the dam break of Martin & Moyce 1952 in
     /// 2D and 3D; the Rajagounder sloshing tank against its steady tilt, linear theory and the
     /// seed's numbers; the dam break over a ramp; a droplet into a pool, 2D and 3D) for the
-    /// density/kernel pairs the seed compared, accuracy and wall time side by side.
+    /// density/kernel pairs the seed compared, and the wall pressure of a dam break against
+    /// Buchner's measurement for three density diffusion terms, accuracy and wall time side by
+    /// side.
     Validate(ValidateArgs),
 }
 
 /// Arguments of `validate`.
 #[derive(clap::Args, Debug)]
 pub struct ValidateArgs {
-    /// Cases: dambreak-2d, dambreak-3d, sloshing, ramp, droplet-2d, droplet-3d [default: all;
-    /// with --quick dambreak-3d and droplet-3d only when named].
+    /// Cases: dambreak-2d, dambreak-3d, sloshing, ramp, droplet-2d, droplet-3d, pressure-2d
+    /// [default: all; with --quick dambreak-3d and droplet-3d only when named].
     pub cases: Vec<String>,
     /// Coarse versions (dam break at a/20, sloshing at dx = 4 mm, ramp at L/50, droplet in 2D at
-    /// dx = 1 mm) in a few minutes: what CI runs.
+    /// dx = 1 mm, pressure at H/40) in a few minutes: what CI runs.
     #[arg(long)]
     pub quick: bool,
     /// The dam-break scene [default: designs/validation/dambreak-2d.toml, with --quick

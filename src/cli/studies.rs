@@ -177,13 +177,14 @@ fn case<T>(r: Result<T, String>, code: i32) -> Result<T, i32> {
     })
 }
 
-const VALIDATION_CASES: [&str; 6] = [
+const VALIDATION_CASES: [&str; 7] = [
     "dambreak-2d",
     "dambreak-3d",
     "sloshing",
     "ramp",
     "droplet-2d",
     "droplet-3d",
+    "pressure-2d",
 ];
 
 pub(super) fn validate_cmd(args: &ValidateArgs) -> i32 {
@@ -240,6 +241,7 @@ fn validate_cases(args: &ValidateArgs) -> Result<(), i32> {
     }
     let ramp = validate_ramp(&plan)?;
     let droplet = validate_droplets(&plan)?;
+    validate_pressure(&plan)?;
     if let (Some(d), Some(s)) = (&dam, &slosh) {
         let cmd = if args.quick {
             "sloshing-opt validate --quick"
@@ -331,6 +333,23 @@ fn validate_ramp(
         &format!("sloshing-opt validate ramp{}", plan.quick),
     );
     Ok(Some(case(r, EXIT_INPUT)?))
+}
+
+fn validate_pressure(plan: &Plan) -> Result<(), i32> {
+    use crate::studies::validation::pressure::pressure_report;
+    if !plan.want("pressure-2d") {
+        return Ok(());
+    }
+    let r = pressure_report(
+        Path::new("designs/validation/pressure-2d.toml"),
+        // --quick: H/40
+        plan.args.quick.then_some(0.015),
+        &plan.args.data,
+        &plan.out.join("pressure-2d"),
+        plan.args.quiet,
+        &format!("sloshing-opt validate pressure-2d{}", plan.quick),
+    );
+    case(r, EXIT_INPUT).map(|_| ())
 }
 
 fn validate_droplets(

@@ -81,16 +81,28 @@ struct Builder<const D: usize> {
     gravity: f64,
     /// (h/dx, where it came from) of the keyword files' CSLH
     h_ratio_from_file: Option<(f64, String)>,
-    /// (first particle, source key) of every source, in order
-    sources: Vec<(usize, String)>,
+    /// (first particle, source key, hydrostatic start) of every source, in order
+    sources: Vec<(usize, String, bool)>,
     /// the moving bodies (boxes with a `motion`), body k in group `MOVING + k`
     bodies: Vec<MovingBody<D>>,
 }
 
 impl<const D: usize> Builder<D> {
     /// Particles added from now on come from `key`.
-    fn source(&mut self, key: String) {
-        self.sources.push((self.particles.len(), key));
+    /// Particles added from now on come from `key`; `hydrostatic`: its liquid starts
+    /// hydrostatic.
+    fn source(&mut self, key: String, hydrostatic: bool) {
+        self.sources.push((self.particles.len(), key, hydrostatic));
+    }
+
+    /// Whether each particle's source starts hydrostatic.
+    fn hydrostatic_flags(&self) -> Vec<bool> {
+        let mut flags = vec![false; self.particles.len()];
+        for (k, s) in self.sources.iter().enumerate() {
+            let end = self.sources.get(k + 1).map_or(flags.len(), |n| n.0);
+            flags[s.0..end].fill(s.2);
+        }
+        flags
     }
 
     /// The source key of particle `i`.
@@ -541,22 +553,22 @@ impl Scene {
             bodies: Vec::new(),
         };
         for (n, k) in self.kfile.iter().enumerate() {
-            b.source(format!("kfile[{n}] ({})", k.path.display()));
+            b.source(format!("kfile[{n}] ({})", k.path.display()), k.hydrostatic);
             b.add_kfile(self, n, k, dir)?;
         }
         for (n, bx) in self.boxes.iter().enumerate() {
-            b.source(format!("box[{n}]"));
+            b.source(format!("box[{n}]"), bx.hydrostatic);
             b.add_box(n, bx)?;
         }
         for (n, sp) in self.symmetry.iter().enumerate() {
             b.add_symmetry(n, sp)?;
         }
         for (n, ball) in self.balls.iter().enumerate() {
-            b.source(format!("ball[{n}]"));
+            b.source(format!("ball[{n}]"), ball.hydrostatic);
             b.add_ball(n, ball)?;
         }
         for (n, l) in self.lines.iter().enumerate() {
-            b.source(format!("line[{n}]"));
+            b.source(format!("line[{n}]"), false);
             b.add_line(n, l)?;
         }
         if b.particles.count(Kind::Fluid) == 0 {
@@ -566,6 +578,15 @@ impl Scene {
         let domain = domain::<D>(self, dx)?;
         b.check_liquid_inside(&walls, domain.as_ref())?;
         let mut params = self.params(&b, domain);
+        let flags = b.hydrostatic_flags();
+        super::start::hydrostatic_start(
+            &mut b.particles,
+            &flags,
+            dx,
+            b.gravity,
+            &params.eos,
+            &crate::sph::kernel::Kernel::<D>::new(params.kernel, params.h),
+        );
         params.walls = walls;
         params.symmetry = b.symmetry;
         params.bodies = b.bodies;
@@ -602,10 +623,11 @@ impl Scene {
             h_ratio: h_ratio_from_file.map(|h| h.0).unwrap_or(s.h_ratio),
             ..s.clone()
         };
-        // scenes keep Molteni-Colagrossi until the pressure comparison (issue 19) picks their
-        // default with the validation rerun
+        // Fourtakas, as for designs: on the dam break's wall pressure it gives the first impact
+        // and the arrival closer to the measurement than Molteni-Colagrossi at the same noise,
+        // and it leaves a liquid at rest hydrostatic (results/validation/pressure-2d)
         s.params(
-            Diffusion::MolteniColagrossi,
+            Diffusion::Fourtakas,
             dx,
             c0,
             BodyForce {

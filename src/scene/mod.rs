@@ -8,7 +8,9 @@ mod build;
 pub mod kfile;
 mod probes;
 mod run;
+mod start;
 
+pub use crate::tank::sensors::SensorSpec;
 pub use probes::inside_polygon;
 pub use run::{run_loaded, run_scene, RunSummary, SceneRun};
 
@@ -73,6 +75,10 @@ pub struct KfileSource {
     /// giving different CSLH are an error, since the solver uses one smoothing length)
     #[serde(default = "yes")]
     pub use_cslh: bool,
+    /// start the file's liquid hydrostatic (see `docs/scene-format.md`, "Hydrostatic start");
+    /// default true
+    #[serde(default = "yes")]
+    pub hydrostatic: bool,
 }
 
 fn yes() -> bool {
@@ -95,6 +101,10 @@ pub struct BoxSource {
     /// a prescribed motion of a box of fixed particles (a gate); default: at rest
     #[serde(default)]
     pub motion: Option<MotionSpec>,
+    /// fluid boxes: start hydrostatic, at the pressure of the liquid above each particle
+    /// (see `docs/scene-format.md`, "Hydrostatic start"); default true
+    #[serde(default = "yes")]
+    pub hydrostatic: bool,
 }
 
 /// The prescribed motion of a rigid body of fixed particles: `velocity` from `start` to `stop`,
@@ -142,6 +152,10 @@ pub struct BallSource {
     /// initial velocity (m/s), default 0
     #[serde(default)]
     pub velocity: Option<Vec<f64>>,
+    /// start hydrostatic (a ball resting on something); default false: a drop in free fall
+    /// carries no hydrostatic pressure
+    #[serde(default)]
+    pub hydrostatic: bool,
 }
 
 /// A plane given by a point and a normal (into the liquid).
@@ -258,6 +272,8 @@ pub struct SceneOutput {
     pub interval: f64,
     /// write a VTK frame every this many intervals (0: none); default 0
     pub vtk_every: usize,
+    /// sampling rate of the pressure sensors (Hz); default 1 / interval
+    pub sensor_rate: Option<f64>,
 }
 
 impl Default for SceneOutput {
@@ -265,6 +281,7 @@ impl Default for SceneOutput {
         SceneOutput {
             interval: 0.01,
             vtk_every: 0,
+            sensor_rate: None,
         }
     }
 }
@@ -330,6 +347,9 @@ pub struct Scene {
     /// probes
     #[serde(default)]
     pub probe: Vec<ProbeSpec>,
+    /// wall pressure sensors
+    #[serde(default)]
+    pub sensor: Vec<SensorSpec>,
     /// output
     #[serde(default)]
     pub output: SceneOutput,
@@ -420,6 +440,14 @@ impl Scene {
                 ),
             ));
         }
+        if let Some(r) = self.output.sensor_rate {
+            if !(r > 0.0 && r.is_finite()) {
+                return Err(key_err(
+                    "output.sensor_rate",
+                    format!("{r} is not allowed: a positive sampling rate (Hz)"),
+                ));
+            }
+        }
         if self.kfile.is_empty() && self.boxes.is_empty() && self.balls.is_empty() {
             return Err(key_err(
                 "kfile",
@@ -452,6 +480,126 @@ mod tests {
         )
         .unwrap();
         assert_eq!(s.validate().unwrap_err().key, "solver.cfl");
+    }
+
+    /// A column 0.2 m wide and 0.1 m deep at rest in a box of fixed boundary particles (3
+    /// layers), 0.2 s: the largest displacement of a fluid particle and the median, over dx.
+    fn column_at_rest_moves(hydrostatic: bool) -> (f64, f64) {
+        let s = scene(&format!(
+            "[[box]]\nkind = \"fluid\"\nmin = [0.0, 0.0]\nmax = [0.2, 0.1]\nhydrostatic = {hydrostatic}\n\
+             [[box]]\nkind = \"fixed\"\nmin = [-0.03, -0.03]\nmax = [0.23, 0.0]\n\
+             [[box]]\nkind = \"fixed\"\nmin = [-0.03, 0.0]\nmax = [0.0, 0.15]\n\
+             [[box]]\nkind = \"fixed\"\nmin = [0.2, 0.0]\nmax = [0.23, 0.15]\n\
+             [solver]\ndiffusion = \"fourtakas\"\n"
+        ))
+        .unwrap();
+        let prep = s.prepare::<2>(Path::new(".")).unwrap();
+        let start = prep.particles.pos.clone();
+        let mut sim = crate::sph::solver::Simulation::new(prep.params, prep.particles).unwrap();
+        crate::sph::run::run_until(&mut sim, 0.2, |_| {}).unwrap();
+        let p = &sim.particles;
+        let mut d: Vec<f64> = (0..p.len())
+            .filter(|&i| p.kind[i] == Kind::Fluid)
+            .map(|i| (p.pos[i] - start[p.id[i] as usize]).norm() / s.dx)
+            .collect();
+        d.sort_by(f64::total_cmp);
+        (d[d.len() - 1], d[d.len() / 2])
+    }
+
+    /// Scenes start hydrostatic: a column at rest barely moves (measured: largest 0.034 dx at
+    /// the free-surface corners by the walls, median 0.0016 dx), where the uniform start's
+    /// pressure wave moves it by 0.45 dx (median 0.037 dx). The issue's 1e-3 dx for every
+    /// particle is not met: what moves is the free surface next to the walls (see
+    /// docs/scene-format.md, "Hydrostatic start").
+    #[test]
+    fn scenes_start_hydrostatic_and_a_column_at_rest_stays_put() {
+        let (max_h, med_h) = column_at_rest_moves(true);
+        let (max_u, med_u) = column_at_rest_moves(false);
+        assert!(
+            max_h < 0.05 && med_h < 0.003,
+            "hydrostatic start: max {max_h}, median {med_h} dx"
+        );
+        assert!(
+            max_u > 8.0 * max_h && med_u > 8.0 * med_h,
+            "uniform start: max {max_u}, median {med_u} dx"
+        );
+    }
+
+    /// A wall pressure sensor on a column at rest reads the hydrostatic pressure at its
+    /// height (mean over its face), a sensor on the floor the column's weight, within 3 %
+    /// (measured: t = 0 exact, then between +0 and +1.9 %: a vertical acoustic mode of the
+    /// column, period 4 H/c0 = 0.03 s, about the kernel-moment balance the column settles to,
+    /// rho0 g d / m1 with m1 = 0.991 at h = 1.2 dx); a dry sensor reads 0; sensors.csv holds
+    /// the readings at the sensor rate and summary.json their figures.
+    #[test]
+    fn wall_sensors_read_the_hydrostatic_pressure_at_rest() {
+        let s = scene(
+            "[[box]]\nkind = \"fluid\"\nmin = [0.0, 0.0]\nmax = [0.2, 0.1]\n\
+             [[box]]\nkind = \"fixed\"\nmin = [-0.03, -0.03]\nmax = [0.23, 0.0]\n\
+             [[box]]\nkind = \"fixed\"\nmin = [-0.03, 0.0]\nmax = [0.0, 0.15]\n\
+             [[box]]\nkind = \"fixed\"\nmin = [0.2, 0.0]\nmax = [0.23, 0.15]\n\
+             [[sensor]]\nname = \"left\"\npoint = [0.0, 0.04]\nnormal = [1.0, 0.0]\ndiameter = 0.02\n\
+             [[sensor]]\nname = \"floor\"\npoint = [0.1, 0.0]\nnormal = [0.0, 1.0]\n\
+             [[sensor]]\nname = \"dry\"\npoint = [0.2, 0.14]\nnormal = [-1.0, 0.0]\n\
+             [output]\ninterval = 0.05\nsensor_rate = 100.0\n",
+        )
+        .unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let sum = run_loaded(
+            &s,
+            "col.toml",
+            Path::new("."),
+            dir.path(),
+            SceneRun::quiet(),
+        )
+        .unwrap();
+        let t = crate::io::csv::Table::read(&dir.path().join("sensors.csv")).unwrap();
+        let p = dir.path().join("sensors.csv");
+        let ts = t.numbers(0, &p).unwrap();
+        // t = 0, then every 0.01 s to 0.1
+        assert_eq!(ts.len(), 11, "{ts:?}");
+        let (left, floor, dry) = (
+            t.numbers(1, &p).unwrap(),
+            t.numbers(2, &p).unwrap(),
+            t.numbers(3, &p).unwrap(),
+        );
+        let rg = 1000.0 * 9.81;
+        for k in 0..ts.len() {
+            assert!(
+                (left[k] / (rg * 0.06) - 1.0).abs() < 0.03,
+                "left at {}: {}",
+                ts[k],
+                left[k]
+            );
+            assert!(
+                (floor[k] / (rg * 0.1) - 1.0).abs() < 0.03,
+                "floor at {}: {}",
+                ts[k],
+                floor[k]
+            );
+            assert_eq!(dry[k], 0.0);
+        }
+        assert_eq!(sum.sensors.len(), 3);
+        assert!(
+            sum.sensors[0].noise < 0.03 * rg * 0.06,
+            "{:?}",
+            sum.sensors[0]
+        );
+        // a repeated name and a zero normal are refused by key
+        let bad = scene("[[box]]\nkind = \"fluid\"\nmin = [0.0, 0.0]\nmax = [0.1, 0.1]\n[[sensor]]\nname = \"a\"\npoint = [0.0, 0.0]\nnormal = [0.0, 0.0]\n").unwrap();
+        let e = run_loaded(
+            &bad,
+            "bad.toml",
+            Path::new("."),
+            dir.path(),
+            SceneRun::quiet(),
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("bad.toml") && e.contains("sensor[0].normal"),
+            "{e}"
+        );
     }
 
     #[test]

@@ -9,6 +9,7 @@ use crate::sph::limits::Estimate;
 use crate::sph::particles::Kind;
 use crate::sph::run::{run, Progress, RunControl, Sampling};
 use crate::sph::solver::Simulation;
+use crate::tank::sensors::{SensorFigures, SensorTable};
 use nalgebra::SVector;
 use serde::Serialize;
 use std::path::Path;
@@ -41,6 +42,10 @@ pub struct RunSummary {
     pub failure: Option<String>,
     /// reader warnings
     pub warnings: Vec<String>,
+    /// every wall pressure sensor's peak and sample-to-sample noise (Pa); empty without
+    /// sensors
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub sensors: Vec<SensorFigures>,
 }
 
 /// How a scene is run.
@@ -96,6 +101,7 @@ fn simulate<const D: usize>(
     scene: &Scene,
     sim: &mut Simulation<D>,
     table: &mut ProbeTable<D>,
+    sensors: &mut SensorTable<D>,
     frames: &mut FrameSeries,
     quiet: bool,
 ) -> Result<Outcome, SceneError> {
@@ -106,6 +112,12 @@ fn simulate<const D: usize>(
         end_time: scene.end_time,
         sampling: Sampling::Interval(scene.output.interval),
         frame_every: (scene.output.vtk_every > 0).then_some(scene.output.vtk_every),
+        sensor_interval: (!sensors.is_empty()).then(|| {
+            scene
+                .output
+                .sensor_rate
+                .map_or(scene.output.interval, |r| 1.0 / r)
+        }),
         progress: if quiet {
             Progress::Quiet
         } else {
@@ -113,6 +125,12 @@ fn simulate<const D: usize>(
         },
     };
     let failure = run(sim, &ctl, |sim, info| {
+        if info.sensor {
+            sensors.sample(sim);
+        }
+        if !info.row {
+            return Ok(());
+        }
         max_drift = max_drift.max(((sim.fluid_volume() - v0) / v0).abs());
         table.sample(sim);
         if info.frame {
@@ -154,6 +172,7 @@ fn run_dim<const D: usize>(
         |(lo, hi), x| (lo.inf(x), hi.sup(x)),
     );
     let mut table = ProbeTable::new(probes::build::<D>(scene, file, bounds, &mut warnings)?);
+    let mut sensors = SensorTable::new(probes::sensors::<D>(scene, file)?);
     if !quiet {
         for w in &warnings {
             eprintln!("warning: {w}");
@@ -176,11 +195,25 @@ fn run_dim<const D: usize>(
             max_drift: 0.0,
             failure: Some(e.to_string()),
         },
-        Ok(mut sim) => simulate(scene, &mut sim, &mut table, &mut frames, quiet)?,
+        Ok(mut sim) => simulate(
+            scene,
+            &mut sim,
+            &mut table,
+            &mut sensors,
+            &mut frames,
+            quiet,
+        )?,
     };
     if !table.is_empty() {
         let p = out_dir.join("probes.csv");
         table
+            .table()
+            .write(&p)
+            .map_err(|e| SceneError::Io(format!("{}: {e}", p.display())))?;
+    }
+    if !sensors.is_empty() {
+        let p = out_dir.join("sensors.csv");
+        sensors
             .table()
             .write(&p)
             .map_err(|e| SceneError::Io(format!("{}: {e}", p.display())))?;
@@ -203,6 +236,7 @@ fn run_dim<const D: usize>(
         },
         failure: outcome.failure,
         warnings,
+        sensors: sensors.figures(),
     };
     let p = out_dir.join("summary.json");
     write_json(&p, &summary).map_err(|e| SceneError::Io(format!("{}: {e}", p.display())))?;

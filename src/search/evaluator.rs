@@ -348,6 +348,9 @@ impl<'a> Evaluator<'a> {
     /// the same stage).
     pub(super) fn objective(&self, r: &Row) -> f64 {
         let o = &self.search.objective;
+        if self.over_force_cap(r).is_some() {
+            return o.penalty;
+        }
         let f0 = self.reference.unwrap_or(Figures {
             peak: 1.0,
             sloshing: 1.0,
@@ -364,6 +367,16 @@ impl<'a> Evaluator<'a> {
             j += o.force_weight * f.force / f0.force;
         }
         j
+    }
+
+    /// Why a row's baffle load breaks the objective's `baffle_force_cap` (None: within it, no
+    /// cap, or no baffles).
+    pub(super) fn over_force_cap(&self, r: &Row) -> Option<String> {
+        let cap = self.search.objective.baffle_force_cap?;
+        let f = r.peak_baffle_force?;
+        (f > cap).then(|| {
+            format!("peak baffle force {f:.3} N above the cap objective.baffle_force_cap = {cap} N: penalty objective")
+        })
     }
 
     /// Recompute the objective of the ok rows selected by `pick` with the current reference.
@@ -615,6 +628,8 @@ impl<'a> Evaluator<'a> {
             integrated_sloshing: f64::NAN,
             peak_surface_over_l: f64::NAN,
             peak_sloshing_force: f64::NAN,
+            peak_baffle_force: None,
+            peak_baffle_pressure: None,
             objective: self.search.objective.penalty,
             status: "refused".into(),
             message: String::new(),
@@ -684,6 +699,8 @@ impl<'a> Evaluator<'a> {
         row.integrated_sloshing = m.integrated_sloshing;
         row.peak_surface_over_l = m.peak_surface_over_l;
         row.peak_sloshing_force = m.peak_sloshing_force;
+        row.peak_baffle_force = m.peak_baffle_force;
+        row.peak_baffle_pressure = m.peak_baffle_pressure;
         row.wall_seconds = m.wall_seconds;
         if let Some(f) = &m.failure {
             row.status = "failed".into();
@@ -691,6 +708,9 @@ impl<'a> Evaluator<'a> {
         } else {
             row.status = "ok".into();
             row.objective = self.objective(row);
+            if let Some(m) = self.over_force_cap(row) {
+                row.message = join(&row.message, &m);
+            }
         }
     }
 

@@ -134,6 +134,11 @@ pub struct Objective {
     pub volume_cap_design: Option<PathBuf>,
     /// objective of refused and failed candidates; default 10
     pub penalty: f64,
+    /// candidates whose largest horizontal force on one baffle (N, at their own resolution;
+    /// 2D: times the tank width) exceeds this get the penalty objective; default none (left
+    /// out of the fingerprint when not set)
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub baffle_force_cap: Option<f64>,
 }
 
 impl Default for Objective {
@@ -147,6 +152,7 @@ impl Default for Objective {
             volume_cap: None,
             volume_cap_design: None,
             penalty: 10.0,
+            baffle_force_cap: None,
         }
     }
 }
@@ -486,6 +492,14 @@ impl SearchFile {
         ] {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(err(key, format!("{v} is not allowed: a number >= 0")));
+            }
+        }
+        if let Some(c) = o.baffle_force_cap {
+            if !(c.is_finite() && c > 0.0) {
+                return Err(err(
+                    "objective.baffle_force_cap",
+                    format!("{c} is not allowed: a positive force (N), or leave it out for no cap"),
+                ));
             }
         }
         if let Some(c) = o.volume_cap {

@@ -260,7 +260,7 @@ fn header(s: &mut String, search: &SearchFile, x: &ReportInput) {
     let o = &search.objective;
     let _ = writeln!(
         s,
-        "Objective J = {} (peak - rest)/(peak0 - rest0) + {} S/S0 + {} V/V1 + {} F/F0, the peak read {}, F the peak sloshing force (no-baffle tank: J = {:.3}); volume cap {}; refused and failed candidates score {}.\n",
+        "Objective J = {} (peak - rest)/(peak0 - rest0) + {} S/S0 + {} V/V1 + {} F/F0, the peak read {}, F the peak sloshing force (no-baffle tank: J = {:.3}); volume cap {}; baffle force cap {}; refused and failed candidates (and those above the baffle force cap) score {}.\n",
         o.peak_weight,
         o.sloshing_weight,
         o.volume_weight,
@@ -271,6 +271,7 @@ fn header(s: &mut String, search: &SearchFile, x: &ReportInput) {
         },
         rows[nobaffle].objective,
         o.volume_cap.map(|c| format!("{c:.3e} m^3")).unwrap_or_else(|| "none".into()),
+        o.baffle_force_cap.map(|c| format!("{c} N")).unwrap_or_else(|| "none".into()),
         o.penalty
     );
     let n_ref = rows
@@ -338,7 +339,7 @@ fn line(s: &mut String, rows: &[Row], rank: String, i: usize) {
         .unwrap_or_else(|| "-".into());
     let _ = writeln!(
         s,
-        "| {rank} | {i} {} | {plate} | {:?} | {:.2} | {holes} | {:.3e} | {:.4} | {:.3} | {:.4} | {:.4} | {:.2} | {:.4} |",
+        "| {rank} | {i} {} | {plate} | {:?} | {:.2} | {holes} | {:.3e} | {:.4} | {:.3} | {:.4} | {:.4} | {:.2} | {} | {} | {:.4} |",
         r.design,
         r.vars.mount,
         r.vars.spacing,
@@ -348,11 +349,23 @@ fn line(s: &mut String, rows: &[Row], rank: String, i: usize) {
         r.integrated_sloshing,
         r.peak_surface_over_l,
         r.peak_sloshing_force,
+        loads(r).0,
+        loads(r).1,
         r.objective
     );
 }
 
-const TABLE_HEAD: &str = "| rank | row | plates: count x thickness, z | mount | spacing p | holes: rows x count of l x h @ z (mm) | volume (m^3) | peak H/L | tau | integrated | peak surface / L | peak force (N) | J |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|";
+const TABLE_HEAD: &str = "| rank | row | plates: count x thickness, z | mount | spacing p | holes: rows x count of l x h @ z (mm) | volume (m^3) | peak H/L | tau | integrated | peak surface / L | peak force (N) | baffle force (N) | baffle pressure (kPa) | J |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|";
+
+/// A row's largest baffle force (N) and baffle pressure (kPa), "-" without baffles.
+fn loads(r: &Row) -> (String, String) {
+    (
+        r.peak_baffle_force
+            .map_or("-".into(), |f| format!("{f:.2}")),
+        r.peak_baffle_pressure
+            .map_or("-".into(), |p| format!("{:.2}", 1e-3 * p)),
+    )
+}
 
 /// The ranked candidates and the references at the screening resolution.
 fn ranking(s: &mut String, x: &ReportInput) {
@@ -377,7 +390,7 @@ fn ranking(s: &mut String, x: &ReportInput) {
         } else {
             let _ = writeln!(
                 s,
-                "| ref | {c} {} | {} at this resolution: {} |||||||||||",
+                "| ref | {c} {} | {} at this resolution: {} |||||||||||||",
                 rows[c].design, rows[c].status, rows[c].message
             );
         }
@@ -402,20 +415,22 @@ fn verification(s: &mut String, search: &SearchFile, x: &ReportInput, accel_grav
         "\n## Verification at dx = {} m ({}D)\n\nEach design at the screening stage ({}D, dx = {} m) and the verification stage ({}D, dx = {} m); J is normalised by the no-baffle tank of the same stage.\n",
         vr.dx, vr.dim, sr.dim, sr.dx, vr.dim, vr.dx
     );
-    let _ = writeln!(s, "| design | stage | status | peak H/L | integrated | peak surface / L | peak force (N) | volume (m^3) | J |");
-    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(s, "| design | stage | status | peak H/L | integrated | peak surface / L | peak force (N) | baffle force (N) | baffle pressure (kPa) | volume (m^3) | J |");
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|");
     for &(i, iv) in verified.iter().chain(compare_verified) {
         for (stage, k) in [("screening", i), ("verification", iv)] {
             let r = &rows[k];
             let _ = writeln!(
                 s,
-                "| {} | {stage} | {} | {:.4} | {:.4} | {:.4} | {:.2} | {:.3e} | {:.4} |",
+                "| {} | {stage} | {} | {:.4} | {:.4} | {:.4} | {:.2} | {} | {} | {:.3e} | {:.4} |",
                 rows[i].design,
                 r.status,
                 r.peak_h_over_l,
                 r.integrated_sloshing,
                 r.peak_surface_over_l,
                 r.peak_sloshing_force,
+                loads(r).0,
+                loads(r).1,
                 r.baffle_volume_m3,
                 r.objective
             );

@@ -80,6 +80,11 @@ pub struct Row {
     pub peak_surface_over_l: f64,
     /// largest horizontal sloshing force on the tank (N)
     pub peak_sloshing_force: f64,
+    /// largest horizontal force on one baffle (N); None without baffles (or in rows written
+    /// before baffle loads were recorded)
+    pub peak_baffle_force: Option<f64>,
+    /// highest pressure on a baffle (Pa); None as for the force
+    pub peak_baffle_pressure: Option<f64>,
     /// objective
     pub objective: f64,
     /// ok, refused or failed
@@ -148,6 +153,10 @@ struct CsvRow {
     peak_surface_over_l: f64,
     #[serde(serialize_with = "display")]
     peak_sloshing_force: f64,
+    #[serde(serialize_with = "display_opt", default)]
+    peak_baffle_force: Option<f64>,
+    #[serde(serialize_with = "display_opt", default)]
+    peak_baffle_pressure: Option<f64>,
     #[serde(serialize_with = "display")]
     objective: f64,
     status: String,
@@ -222,6 +231,8 @@ impl Row {
             integrated_sloshing: self.integrated_sloshing,
             peak_surface_over_l: self.peak_surface_over_l,
             peak_sloshing_force: self.peak_sloshing_force,
+            peak_baffle_force: self.peak_baffle_force,
+            peak_baffle_pressure: self.peak_baffle_pressure,
             objective: self.objective,
             status: self.status.clone(),
             message: self.message.clone(),
@@ -260,6 +271,8 @@ impl Row {
             integrated_sloshing: c.integrated_sloshing,
             peak_surface_over_l: c.peak_surface_over_l,
             peak_sloshing_force: c.peak_sloshing_force,
+            peak_baffle_force: c.peak_baffle_force,
+            peak_baffle_pressure: c.peak_baffle_pressure,
             objective: c.objective,
             status: c.status,
             message: c.message,
@@ -288,6 +301,8 @@ impl Row {
             integrated_sloshing: 0.0,
             peak_surface_over_l: 0.0,
             peak_sloshing_force: 0.0,
+            peak_baffle_force: None,
+            peak_baffle_pressure: None,
             objective: 0.0,
             status: "ok".into(),
             message: String::new(),

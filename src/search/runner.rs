@@ -48,6 +48,12 @@ pub struct Measured {
     /// peak sloshing force (N)
     #[serde(deserialize_with = "nan_null")]
     pub peak_sloshing_force: f64,
+    /// the largest horizontal force on one baffle (N); None without baffles
+    #[serde(default)]
+    pub peak_baffle_force: Option<f64>,
+    /// the highest pressure on a baffle's particles (Pa); None without baffles
+    #[serde(default)]
+    pub peak_baffle_pressure: Option<f64>,
     /// wall seconds of the run
     #[serde(deserialize_with = "nan_null")]
     pub wall_seconds: f64,
@@ -103,6 +109,8 @@ pub fn run_task(task: &Task) -> Result<Measured, String> {
         integrated_sloshing: m.integrated_sloshing,
         peak_surface_over_l: m.peak_surface_over_l,
         peak_sloshing_force: m.peak_sloshing_force,
+        peak_baffle_force: m.baffles.iter().map(|b| b.peak_force).reduce(f64::max),
+        peak_baffle_pressure: m.baffles.iter().map(|b| b.peak_pressure).reduce(f64::max),
         wall_seconds: m.wall_seconds,
         failure: m.failure.clone(),
         refused: None,
@@ -184,6 +192,8 @@ mod tests {
             integrated_sloshing: f64::NAN,
             peak_surface_over_l: 1e-300,
             peak_sloshing_force: 12.5,
+            peak_baffle_force: Some(0.1 + 0.2),
+            peak_baffle_pressure: None,
             wall_seconds: 3.25,
             failure: Some("density at t = 0.1".into()),
             refused: None,
@@ -197,5 +207,7 @@ mod tests {
         assert!(same(back.peak_surface_over_l, m.peak_surface_over_l));
         assert_eq!(back.failure, m.failure);
         assert_eq!(back.series_csv, m.series_csv);
+        assert_eq!(back.peak_baffle_force, m.peak_baffle_force);
+        assert_eq!(back.peak_baffle_pressure, None);
     }
 }

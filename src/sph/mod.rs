@@ -9,4 +9,5 @@ pub mod options;
 pub mod pair_lists;
 pub mod particles;
 pub mod run;
+pub mod sensor;
 pub mod solver;

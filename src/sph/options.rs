@@ -35,9 +35,8 @@ pub struct SolverOptions {
     pub shepard: bool,
     /// delta-SPH density diffusion coefficient (rate density); default 0.1, 0 allowed
     pub delta: f64,
-    /// the density diffusion term: `fourtakas` (hydrostatic part removed) or
-    /// `molteni-colagrossi`; default: `fourtakas` for designs (tanks), `molteni-colagrossi` for
-    /// scenes (see [`SolverOptions::params`])
+    /// the density diffusion term: `fourtakas` (hydrostatic part removed, the default of
+    /// designs and scenes) or `molteni-colagrossi` (see [`SolverOptions::params`])
     pub diffusion: Option<Diffusion>,
     /// Monaghan artificial viscosity alpha; default 0.01, 0 allowed
     pub alpha: f64,

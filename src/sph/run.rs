@@ -39,6 +39,10 @@ pub struct RunControl<'a> {
     /// a frame every this many samples, counting sample 0 (`Some(0)`: sample 0 only; None: no
     /// frames)
     pub frame_every: Option<usize>,
+    /// with `Sampling::Interval`: a second schedule (s) for sensors read at their own rate: the
+    /// observer is also called at t = 0 and at the first step reaching each multiple of it,
+    /// with `SampleInfo::row` false where no row is due (None: rows only)
+    pub sensor_interval: Option<f64>,
     /// progress reporting
     pub progress: Progress,
 }
@@ -50,6 +54,10 @@ pub struct SampleInfo {
     pub index: usize,
     /// whether the caller should write a frame at this sample
     pub frame: bool,
+    /// whether a row of the sampling schedule is due (always, without a sensor schedule)
+    pub row: bool,
+    /// whether a sensor reading is due (see `RunControl::sensor_interval`)
+    pub sensor: bool,
 }
 
 impl RunControl<'_> {
@@ -135,16 +143,22 @@ pub fn run<const D: usize, E>(
 ) -> Result<Option<Instability>, E> {
     let mut reporter = Reporter::new(ctl.progress);
     let mut index = 0usize;
-    let mut sample = |sim: &Simulation<D>, index: &mut usize| {
+    let mut sensor_index = 0usize;
+    let mut sample = |sim: &Simulation<D>, index: &mut usize, row: bool, sensor: bool| {
         let info = SampleInfo {
             index: *index,
-            frame: ctl.frame_at(*index),
+            frame: row && ctl.frame_at(*index),
+            row,
+            sensor,
         };
-        *index += 1;
+        if row {
+            *index += 1;
+        }
         observe(sim, info)
     };
     if let Sampling::Interval(_) = ctl.sampling {
-        sample(sim, &mut index)?;
+        sensor_index += ctl.sensor_interval.is_some() as usize;
+        sample(sim, &mut index, true, ctl.sensor_interval.is_some())?;
     }
     let end = ctl.end_time;
     let mut failure = None;
@@ -157,14 +171,20 @@ pub fn run<const D: usize, E>(
             failure = Some(e);
             break;
         }
-        let due = match ctl.sampling {
+        let at_end = sim.time >= end - 1e-12;
+        let due = |k: usize, dt: f64| sim.time >= k as f64 * dt - 1e-12 || at_end;
+        let row = match ctl.sampling {
             Sampling::EveryStep => true,
-            Sampling::Interval(dt) => {
-                sim.time >= index as f64 * dt - 1e-12 || sim.time >= end - 1e-12
-            }
+            Sampling::Interval(dt) => due(index, dt),
         };
-        if due {
-            if let Err(e) = sample(sim, &mut index) {
+        let sensor = ctl.sensor_interval.is_some_and(|dt| due(sensor_index, dt));
+        if sensor {
+            // one reading per multiple reached (a step longer than the interval skips some)
+            let dt = ctl.sensor_interval.unwrap_or(1.0);
+            sensor_index = ((sim.time + 1e-12) / dt).floor() as usize + 1;
+        }
+        if row || sensor {
+            if let Err(e) = sample(sim, &mut index, row, sensor) {
                 reporter.finish();
                 return Err(e);
             }
@@ -186,6 +206,7 @@ pub fn run_until<const D: usize>(
         end_time: t_end,
         sampling: Sampling::EveryStep,
         frame_every: None,
+        sensor_interval: None,
         progress: Progress::Quiet,
     };
     let r: Result<_, std::convert::Infallible> = run(sim, &ctl, |s, _| {

@@ -74,6 +74,8 @@ fn dambreak_case() -> Result<(SimParams<3>, Particles<3>), String> {
         max: max.to_vec(),
         velocity: None,
         motion: None,
+        // as the measured runs were made (the speed comparison does not depend on it)
+        hydrostatic: false,
     };
     let (l, w, h) = (1.6, 0.67, 0.4);
     let solver = crate::sph::options::SolverOptions {
@@ -104,6 +106,7 @@ fn dambreak_case() -> Result<(SimParams<3>, Particles<3>), String> {
         symmetry: vec![],
         domain: None,
         probe: vec![],
+        sensor: vec![],
         output: SceneOutput::default(),
     };
     // the obstacle box overlaps nothing else: it stands inside the tank, away from the column

@@ -136,6 +136,13 @@ pub struct Output {
     /// distance of the far gauge line from each face (m); default 0.03. The face height is the
     /// line through the two heights extrapolated to the face (`tank::gauge::FaceGauge`)
     pub gauge_far: f64,
+    /// wall pressure sensors (`[[output.sensor]]`, as in scenes), written to sensors.csv;
+    /// default none
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub sensor: Vec<crate::tank::sensors::SensorSpec>,
+    /// their sampling rate (Hz); default 1 / interval
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sensor_rate: Option<f64>,
 }
 
 impl Default for Output {
@@ -144,6 +151,8 @@ impl Default for Output {
             interval: 0.0025,
             gauge_near: 0.015,
             gauge_far: 0.03,
+            sensor: Vec::new(),
+            sensor_rate: None,
         }
     }
 }
@@ -233,6 +242,9 @@ impl Design {
         }
         validate_solver(&self.solver)?;
         positive("output.interval", self.output.interval)?;
+        if let Some(r) = self.output.sensor_rate {
+            positive("output.sensor_rate", r)?;
+        }
         let o = &self.output;
         positive("output.gauge_near", o.gauge_near)?;
         positive("output.gauge_far", o.gauge_far)?;

@@ -16,6 +16,7 @@ use crate::tank::design::Design;
 use crate::tank::gauge::{FaceGauge, WallGauge};
 use crate::tank::generator::{generate, Realised};
 use crate::tank::loads::{BaffleLoad, BaffleLoads};
+use crate::tank::sensors::SensorTable;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -140,6 +141,10 @@ pub struct Metrics {
     pub phases: Vec<PhaseMetrics>,
     /// the peak force and pressure of every baffle (`baffles.csv` has their time series)
     pub baffles: Vec<BaffleLoad>,
+    /// every wall pressure sensor's peak and sample-to-sample noise (`sensors.csv` has their
+    /// readings); absent without `[[output.sensor]]`
+    #[serde(skip_serializing_if = "Vec::is_empty", default)]
+    pub sensors: Vec<crate::tank::sensors::SensorFigures>,
     /// where the wall time went and what bounded the time step
     pub profile: Profile,
     /// the realised geometry
@@ -279,6 +284,8 @@ pub struct RunOutput {
     pub peak_snapshot: Option<vtkio::Vtk>,
     /// the loads on the baffles at every output interval (`baffles.csv`; empty without baffles)
     pub baffle_loads: Table,
+    /// the wall pressure sensors' readings (`sensors.csv`; empty without sensors)
+    pub sensor_readings: Table,
 }
 
 /// Errors of an evaluation: bad input or failed output.
@@ -468,6 +475,11 @@ fn run_dim<const D: usize>(design: &Design, opts: &RunOptions) -> Result<RunOutp
         .map(|i| p.mass[i])
         .sum();
     let gauges = Gauges::<D>::new(design, &geom, fluid_mass);
+    let mut sensors = SensorTable::new(crate::tank::sensors::build::<D>(
+        &design.output.sensor,
+        "output.sensor",
+        geom.dx,
+    )?);
     let started = Instant::now();
     let params0 = setup.params.clone();
     let summary =
@@ -495,6 +507,7 @@ fn run_dim<const D: usize>(design: &Design, opts: &RunOptions) -> Result<RunOutp
                 failure: Some(inst),
                 peak_snapshot: None,
                 baffle_loads: Table::default(),
+                sensor_readings: Table::default(),
             });
         }
     };
@@ -509,6 +522,12 @@ fn run_dim<const D: usize>(design: &Design, opts: &RunOptions) -> Result<RunOutp
         end_time: design.excitation.end_time,
         sampling: Sampling::Interval(design.output.interval),
         frame_every: opts.vtk_every,
+        sensor_interval: (!sensors.is_empty()).then(|| {
+            design
+                .output
+                .sensor_rate
+                .map_or(design.output.interval, |r| 1.0 / r)
+        }),
         progress: opts.progress,
     };
     let (mut t_gauges, mut t_frames) = (0.0, 0.0);
@@ -525,6 +544,13 @@ fn run_dim<const D: usize>(design: &Design, opts: &RunOptions) -> Result<RunOutp
                     sim.time, design.excitation.end_time
                 )));
             }
+        }
+        if info.sensor {
+            sensors.sample(sim);
+        }
+        if !info.row {
+            t_gauges += t0.elapsed().as_secs_f64();
+            return Ok(());
         }
         let s = gauges.sample(sim, v0, &mut face_h);
         for (p, &h) in face_peak.iter_mut().zip(&face_h) {
@@ -561,6 +587,7 @@ fn run_dim<const D: usize>(design: &Design, opts: &RunOptions) -> Result<RunOutp
     let mut metrics = summary(&rec.samples, Some(&sim), failure.as_ref());
     metrics.profile = profile;
     metrics.baffles = loads.peaks();
+    metrics.sensors = sensors.figures();
     metrics.faces = face_peaks(&gauges, &face_peak, geom.length);
     Ok(RunOutput {
         metrics,
@@ -571,6 +598,11 @@ fn run_dim<const D: usize>(design: &Design, opts: &RunOptions) -> Result<RunOutp
             Table::default()
         } else {
             loads.table()
+        },
+        sensor_readings: if sensors.is_empty() {
+            Table::default()
+        } else {
+            sensors.table().clone()
         },
     })
 }
@@ -694,6 +726,7 @@ fn summarise<const D: usize>(
         failure: status.1.clone(),
         phases,
         baffles: Vec::new(),
+        sensors: Vec::new(),
         profile: Profile::default(),
         geometry: geom.clone(),
     }
@@ -721,6 +754,10 @@ pub fn evaluate(
     if !out.baffle_loads.header.is_empty() {
         let b = out_dir.join("baffles.csv");
         out.baffle_loads.write(&b).map_err(|e| io_err(&b, e))?;
+    }
+    if !out.sensor_readings.header.is_empty() {
+        let b = out_dir.join("sensors.csv");
+        out.sensor_readings.write(&b).map_err(|e| io_err(&b, e))?;
     }
     let mj = out_dir.join("metrics.json");
     write_json(&mj, &out.metrics).map_err(|e| io_err(&mj, e))?;

@@ -6,3 +6,4 @@ pub mod eval;
 pub mod gauge;
 pub mod generator;
 pub mod loads;
+pub mod sensors;

@@ -248,3 +248,32 @@ impl<const D: usize> Simulation<D> {
         (den > 0.0).then(|| num / den)
     }
 }
+
+impl<const D: usize> Simulation<D> {
+    /// The liquid's pressure at a point `x` of a wall face (Pa), as Adami, Hu & Adams (2012,
+    /// J. Comput. Phys. 231, 7057, eq. 27) give a wall its pressure: every fluid particle
+    /// within the kernel support carries its pressure hydrostatically to x under the felt body
+    /// force f(t), p_f + rho_f f . (x - x_f), and these are averaged with the weights V_f W;
+    /// 0 (dry) where no fluid particle is within the support. Only the liquid in front of the
+    /// face counts ((x_f - x) . n >= 0, `n` the face's normal into the liquid), so a plate
+    /// thinner than the support reads the side it faces.
+    pub fn face_pressure(&self, x: &SVector<f64, D>, n: &SVector<f64, D>) -> f64 {
+        let p = &self.particles;
+        let f = self.params.body.vector::<D>(self.time);
+        let (mut num, mut den) = (0.0, 0.0);
+        self.grid
+            .for_each_neighbor(&p.pos, x, self.kernel.support(), |j, _, r2| {
+                if p.kind[j] == Kind::Fluid && (p.pos[j] - x).dot(n) >= 0.0 {
+                    let w = p.mass[j] / p.rho[j] * self.kernel.w(r2.sqrt());
+                    let pj = self.params.eos.pressure(p.rho[j]) + p.rho[j] * f.dot(&(x - p.pos[j]));
+                    num += w * pj;
+                    den += w;
+                }
+            });
+        if den > 0.0 {
+            num / den
+        } else {
+            0.0
+        }
+    }
+}
