@@ -234,3 +234,40 @@ fn dambreak_wall_pressure_arrives_with_the_measured_wave() {
     assert!(r.p2.arrival.is_some_and(|a2| a2 > a), "{:?}", r.p2.arrival);
     assert!(r.p1_noise < 0.05, "noise {}", r.p1_noise);
 }
+
+/// The 3D pressure case's scene (`sloshing-opt validate pressure-3d`, the 2D set-up as a slice
+/// between two symmetry planes) builds the column it describes, starts it hydrostatic (a sensor
+/// on the back wall at P1's height reads rho0 g (H - 0.16 m) at t = 0, within 2 %), and its
+/// sensors on the far wall are dry until the wave comes.
+#[test]
+fn pressure_3d_scene_starts_the_column_hydrostatic() {
+    use sloshing_opt::sph::particles::Kind;
+    use sloshing_opt::sph::sensor::WallSensor;
+    use sloshing_opt::sph::solver::Simulation;
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let scene =
+        sloshing_opt::scene::Scene::from_file(&root.join("designs/validation/pressure-3d.toml"))
+            .unwrap();
+    let prep = scene
+        .prepare::<3>(&root.join("designs/validation"))
+        .unwrap();
+    // 1.2 m x 0.09 m x 0.6 m at dx = 15 mm
+    assert_eq!(prep.particles.count(Kind::Fluid), 80 * 6 * 40);
+    let sim = Simulation::new(prep.params, prep.particles).unwrap();
+    let v = |x: f64, n: f64| {
+        WallSensor::new(
+            nalgebra::SVector::<f64, 3>::new(x, 0.045, 0.16),
+            nalgebra::SVector::<f64, 3>::new(n, 0.0, 0.0),
+            0.009,
+            0.015,
+        )
+        .read(&sim)
+    };
+    let want = 1000.0 * 9.81 * (0.6 - 0.16);
+    assert!(
+        (v(0.0, 1.0) / want - 1.0).abs() < 0.02,
+        "{} vs {want}",
+        v(0.0, 1.0)
+    );
+    assert_eq!(v(3.22, -1.0), 0.0);
+}

@@ -83,8 +83,9 @@ pub enum Command {
 /// Arguments of `validate`.
 #[derive(clap::Args, Debug)]
 pub struct ValidateArgs {
-    /// Cases: dambreak-2d, dambreak-3d, sloshing, ramp, droplet-2d, droplet-3d, pressure-2d
-    /// [default: all; with --quick dambreak-3d and droplet-3d only when named].
+    /// Cases: dambreak-2d, dambreak-3d, sloshing, ramp, droplet-2d, droplet-3d, pressure-2d,
+    /// pressure-3d [default: all; with --quick dambreak-3d, droplet-3d and pressure-3d only when
+    /// named].
     pub cases: Vec<String>,
     /// Coarse versions (dam break at a/20, sloshing at dx = 4 mm, ramp at L/50, droplet in 2D at
     /// dx = 1 mm, pressure at H/40) in a few minutes: what CI runs.

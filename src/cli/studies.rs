@@ -177,7 +177,7 @@ fn case<T>(r: Result<T, String>, code: i32) -> Result<T, i32> {
     })
 }
 
-const VALIDATION_CASES: [&str; 7] = [
+const VALIDATION_CASES: [&str; 8] = [
     "dambreak-2d",
     "dambreak-3d",
     "sloshing",
@@ -185,6 +185,7 @@ const VALIDATION_CASES: [&str; 7] = [
     "droplet-2d",
     "droplet-3d",
     "pressure-2d",
+    "pressure-3d",
 ];
 
 pub(super) fn validate_cmd(args: &ValidateArgs) -> i32 {
@@ -337,19 +338,23 @@ fn validate_ramp(
 
 fn validate_pressure(plan: &Plan) -> Result<(), i32> {
     use crate::studies::validation::pressure::pressure_report;
-    if !plan.want("pressure-2d") {
-        return Ok(());
+    // --quick: 2D at H/40; 3D (at its own H/40) only when named
+    for (name, quick_dx) in [("pressure-2d", Some(0.015)), ("pressure-3d", None)] {
+        let args = plan.args;
+        if !plan.want(name) || (args.quick && name == "pressure-3d" && args.cases.is_empty()) {
+            continue;
+        }
+        let r = pressure_report(
+            Path::new(&format!("designs/validation/{name}.toml")),
+            quick_dx.filter(|_| args.quick),
+            &args.data,
+            &plan.out.join(name),
+            args.quiet,
+            &format!("sloshing-opt validate {name}{}", plan.quick),
+        );
+        case(r, EXIT_INPUT)?;
     }
-    let r = pressure_report(
-        Path::new("designs/validation/pressure-2d.toml"),
-        // --quick: H/40
-        plan.args.quick.then_some(0.015),
-        &plan.args.data,
-        &plan.out.join("pressure-2d"),
-        plan.args.quiet,
-        &format!("sloshing-opt validate pressure-2d{}", plan.quick),
-    );
-    case(r, EXIT_INPUT).map(|_| ())
+    Ok(())
 }
 
 fn validate_droplets(

@@ -444,7 +444,7 @@ pub fn run_search_with(
     ranked.sort_by(|&a, &b| ev.rows[a].objective.total_cmp(&ev.rows[b].objective));
     let best = ranked.first().copied();
     let v = verify(&mut ev, &ranked, &nobaffle, &compare, &refs)?;
-    let pareto = pareto_front(&ev.rows);
+    let pareto = pareto_front(&ev.rows, search.objective.baffle_force_cap);
     rows::write_pareto(out, &ev.rows, &pareto).map_err(SearchError::Io)?;
     // best.toml and best.vtk: the best verified candidate (the screening's best when nothing
     // could be verified)

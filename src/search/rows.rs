@@ -393,11 +393,16 @@ pub fn read_rows(path: &Path) -> Result<Resumed, String> {
     Ok(out)
 }
 
-/// Indices of the non-dominated screening rows (candidates and references, status ok) in
-/// (integrated sloshing, peak H/L, baffle volume, peak sloshing force), all minimised.
-pub fn pareto_front(rows: &[Row]) -> Vec<usize> {
+/// Indices of the non-dominated screening rows (candidates and references, status ok, their
+/// baffle force within `force_cap` when there is one) in (integrated sloshing, peak H/L, baffle
+/// volume, peak sloshing force), all minimised.
+pub fn pareto_front(rows: &[Row], force_cap: Option<f64>) -> Vec<usize> {
+    let within = |r: &Row| match (force_cap, r.peak_baffle_force) {
+        (Some(cap), Some(f)) => f <= cap,
+        _ => true,
+    };
     let pts: Vec<usize> = (0..rows.len())
-        .filter(|&i| rows[i].status == "ok" && rows[i].role != "verification")
+        .filter(|&i| rows[i].status == "ok" && rows[i].role != "verification" && within(&rows[i]))
         .collect();
     let f = |i: usize| {
         [
@@ -451,12 +456,32 @@ mod tests {
             peak_surface_over_l: p,
             ..Row::example()
         };
-        let rows = vec![
+        let mut rows = vec![
             mk(1.0, 0.2, 0.0),
             mk(0.5, 0.15, 1.0),
             mk(0.6, 0.16, 1.5),
             mk(0.4, 0.3, 2.0),
         ];
-        assert_eq!(pareto_front(&rows), vec![0, 1, 3]);
+        assert_eq!(pareto_front(&rows, None), vec![0, 1, 3]);
+        // a candidate over the baffle force cap is not a design one can pick: row 2 is no
+        // longer dominated once row 1 is out
+        rows[1].peak_baffle_force = Some(5.0);
+        rows[2].peak_baffle_force = Some(1.0);
+        assert_eq!(pareto_front(&rows, Some(2.0)), vec![0, 2, 3]);
+        assert_eq!(pareto_front(&rows, None), vec![0, 1, 3]);
+    }
+
+    /// A folder written before baffle loads were recorded still resumes: its rows read back
+    /// with no baffle loads (the shipped search's evaluations.csv).
+    #[test]
+    fn rows_without_baffle_load_columns_read_back() {
+        let p =
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("results/search-designs/evaluations.csv");
+        let r = read_rows(&p).unwrap();
+        assert!(r.rows.len() > 100 && r.dropped_last.is_none());
+        assert!(r
+            .rows
+            .iter()
+            .all(|x| x.peak_baffle_force.is_none() && x.peak_baffle_pressure.is_none()));
     }
 }

@@ -283,12 +283,13 @@ pub fn pressure_report(
 ) -> Result<Vec<PressureResult>, String> {
     std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
     let meas = measured(data)?;
+    let dim = Scene::from_file(scene_path).map_err(|e| e.to_string())?.dim;
     let mut results = Vec::new();
     for (k, v) in variants().into_iter().enumerate() {
         let r = pressure_run(scene_path, dx, v, &meas, &out.join(format!("run-{k}")))?;
         if !quiet {
             eprintln!(
-                "pressure-2d, {}: P1 peak {:.3} at {:.3}, after {:.3}, noise {:.3}, {:.1} s",
+                "pressure-{dim}d, {}: P1 peak {:.3} at {:.3}, after {:.3}, noise {:.3}, {:.1} s",
                 r.variant, r.p1.peak, r.p1.peak_time, r.p1.mean_after, r.p1_noise, r.wall_seconds
             );
         }
@@ -351,12 +352,17 @@ pub fn pressure_report(
     let mut md = String::new();
     let _ = writeln!(
         md,
-        "# Dam-break wall pressure against measurement (Buchner 2002), 2D\n"
+        "# Dam-break wall pressure against measurement (Buchner 2002), {dim}D\n"
     );
     let _ = writeln!(
         md,
-        "Scene `{}`: a column H = {H} m high and 2H wide at the left wall of a tank 3.22 m long, released at t = 0 (no gate); sensors on the right wall's face, P1 centred 0.16 m and P2 0.584 m above the floor, each read as the mean of the liquid's pressure extrapolated to points dx/2 apart over a 9 mm face (`[[sensor]]`, docs/scene-format.md), at 2 kHz. dx = H/{:.0}, c0 = 15 sqrt(2 g H) = 21 sqrt(g H), rate density, cubic spline. Reproduce with `{command}`.\n",
+        "Scene `{}`: a column H = {H} m high and 2H wide at the left wall of a tank 3.22 m long, released at t = 0 (no gate){}; sensors on the right wall's face, P1 centred 0.16 m and P2 0.584 m above the floor, each read as the mean of the liquid's pressure extrapolated to points dx/2 apart over a 9 mm face (`[[sensor]]`, docs/scene-format.md), at 2 kHz. dx = H/{:.0}, c0 = 15 sqrt(2 g H) = 21 sqrt(g H), rate density, cubic spline. Reproduce with `{command}`.\n",
         scene_path.display(),
+        if dim == 3 {
+            ", a slice between two symmetry planes"
+        } else {
+            ""
+        },
         H / results[0].dx
     );
     let _ = writeln!(md, "Measured: Buchner's MARIN experiment as digitised by the TrixiParticles developers (provenance in the data files' headers); the sensor positions are TrixiParticles' model of it, the experiment's own sensor size and sampling rate were not checked against the thesis. Times t* = t sqrt(g/H), pressures p* = p/(rho g H). Arrival: first t* with p* >= 0.1. First impact: the highest P1 for t* in [{}, {}]. After the impact: the mean of P1 over t* in [{}, {}] (a slowly falling plateau); noise: the RMS of the difference between successive 2 kHz samples of P1 over the same window, in rho g H. RMS error: P1 against the measured points for t* in [2, 7.3], the simulated curve averaged over 0.05 either side of each point. Second impact: the highest P1 for t* in [{}, {}] (the run-up falling back). P2: the highest pressure of the run-up for t* in [{}, {}]. The peaks are single 2 kHz readings.\n", IMPACT.0, IMPACT.1, AFTER.0, AFTER.1, SECOND.0, SECOND.1, RUNUP.0, RUNUP.1);
