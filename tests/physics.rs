@@ -533,14 +533,18 @@ fn baffle_holds_its_compartment_on_the_steady_tilt() {
     assert!(out.failure.is_none(), "{:?}", out.failure);
     let g = &out.metrics.geometry;
     let t = &out.baffle_loads;
-    assert_eq!(t.header[1], "baffle_0_force");
-    let held: Vec<f64> = t
-        .rows
-        .iter()
-        .filter(|r| r[0].parse::<f64>().unwrap() >= 4.0)
-        .map(|r| r[1].parse().unwrap())
-        .collect();
-    let force = held.iter().sum::<f64>() / held.len() as f64;
+    assert_eq!(t.header[1..], ["baffle_0_force", "baffle_0_pmax"]);
+    // the mean of column `c` of baffles.csv while held (t >= 4 s)
+    let held = |c: usize| {
+        let v: Vec<f64> = t
+            .rows
+            .iter()
+            .filter(|r| r[0].parse::<f64>().unwrap() >= 4.0)
+            .map(|r| r[c].parse().unwrap())
+            .collect();
+        v.iter().sum::<f64>() / v.len() as f64
+    };
+    let force = held(1);
     let lc = g.baffle_x[0] - 0.5 * g.baffle_thickness;
     let want = 1000.0 * g.width * g.fill_height * lc * a;
     println!(
@@ -559,13 +563,7 @@ fn baffle_holds_its_compartment_on_the_steady_tilt() {
     // the highest face pressure while held: the foot of the baffle's left face, under the
     // left compartment's tilted surface, h0 + (a/g) Lc/2 at the face, read at the lowest face
     // point (half a row above the floor)
-    let pmax: Vec<f64> = t
-        .rows
-        .iter()
-        .filter(|r| r[0].parse::<f64>().unwrap() >= 4.0)
-        .map(|r| r[2].parse().unwrap())
-        .collect();
-    let pmax = pmax.iter().sum::<f64>() / pmax.len() as f64;
+    let pmax = held(2);
     let z0 = 0.5 * g.baffle_height / (g.baffle_height / g.dx).round();
     let want_p = 1000.0 * 9.81 * (g.fill_height + a / 9.81 * lc / 2.0 - z0);
     println!(

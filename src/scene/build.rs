@@ -586,7 +586,16 @@ impl Scene {
             b.gravity,
             &params.eos,
             &crate::sph::kernel::Kernel::<D>::new(params.kernel, params.h),
-        );
+        )
+        .map_err(|e| {
+            key_err(
+                "box",
+                format!(
+                    "the liquid spreads over {:.3e} cells of the kernel support (bounding box {:?} .. {:?} m): too far apart for a cell grid",
+                    e.cells, e.min, e.max
+                ),
+            )
+        })?;
         params.walls = walls;
         params.symmetry = b.symmetry;
         params.bodies = b.bodies;

@@ -5,7 +5,6 @@
 use super::{vecd, ProbeSpec, Scene, SceneError};
 use crate::io::csv::Table;
 use crate::sph::particles::Kind;
-use crate::sph::sensor::WallSensor;
 use crate::sph::solver::{Plane, Simulation};
 use crate::tank::gauge::{Reading, WallGauge};
 use nalgebra::SVector;
@@ -234,14 +233,4 @@ impl<const D: usize> ProbeTable<D> {
     pub(super) fn table(&self) -> &Table {
         &self.table
     }
-}
-
-/// The wall pressure sensors of a scene with their column names (`file` names the scene in
-/// errors).
-pub(super) fn sensors<const D: usize>(
-    scene: &Scene,
-    file: &str,
-) -> Result<Vec<(String, WallSensor<D>)>, SceneError> {
-    crate::tank::sensors::build::<D>(&scene.sensor, "sensor", scene.dx)
-        .map_err(|e| SceneError::Input(e.in_file(file).to_string()))
 }

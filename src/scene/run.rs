@@ -112,12 +112,7 @@ fn simulate<const D: usize>(
         end_time: scene.end_time,
         sampling: Sampling::Interval(scene.output.interval),
         frame_every: (scene.output.vtk_every > 0).then_some(scene.output.vtk_every),
-        sensor_interval: (!sensors.is_empty()).then(|| {
-            scene
-                .output
-                .sensor_rate
-                .map_or(scene.output.interval, |r| 1.0 / r)
-        }),
+        sensor_interval: sensors.schedule(scene.output.sensor_rate, scene.output.interval),
         progress: if quiet {
             Progress::Quiet
         } else {
@@ -172,7 +167,10 @@ fn run_dim<const D: usize>(
         |(lo, hi), x| (lo.inf(x), hi.sup(x)),
     );
     let mut table = ProbeTable::new(probes::build::<D>(scene, file, bounds, &mut warnings)?);
-    let mut sensors = SensorTable::new(probes::sensors::<D>(scene, file)?);
+    let mut sensors = SensorTable::new(
+        crate::tank::sensors::build::<D>(&scene.sensor, "sensor", scene.dx)
+            .map_err(|e| SceneError::Input(e.in_file(file).to_string()))?,
+    );
     if !quiet {
         for w in &warnings {
             eprintln!("warning: {w}");

@@ -19,12 +19,13 @@
 
 use crate::sph::equations::Tait;
 use crate::sph::kernel::Kernel;
+use crate::sph::neighbours::{CellGrid, GridTooLarge};
 use crate::sph::particles::{Kind, Particles};
-use std::collections::HashMap;
 
 /// Start the particles flagged in `liquid` (fluid particles of sources with a hydrostatic
 /// start) hydrostatic under gravity `g` (m/s^2, along -z), and every fixed particle from the
-/// liquid next to it. Returns how many liquid particles were started.
+/// liquid next to it. Returns how many liquid particles were started; a liquid too spread out
+/// for a cell grid is refused.
 pub(super) fn hydrostatic_start<const D: usize>(
     p: &mut Particles<D>,
     liquid: &[bool],
@@ -32,12 +33,12 @@ pub(super) fn hydrostatic_start<const D: usize>(
     g: f64,
     eos: &Tait,
     kernel: &Kernel<D>,
-) -> usize {
+) -> Result<usize, GridTooLarge> {
     let started: Vec<usize> = (0..p.len())
         .filter(|&i| liquid[i] && p.kind[i] == Kind::Fluid)
         .collect();
     if started.is_empty() || g <= 0.0 {
-        return 0;
+        return Ok(0);
     }
     let surface = column_surfaces(p, &started, dx);
     let rho0 = eos.rho0;
@@ -46,48 +47,34 @@ pub(super) fn hydrostatic_start<const D: usize>(
         p.rho[i] *= f;
         p.mass[i] *= f;
     }
-    // the liquid's surface heights by particle, for the walls' extrapolation
-    let cell = kernel.support();
-    let key = |x: &nalgebra::SVector<f64, D>| -> [i64; 3] {
-        std::array::from_fn(|a| {
-            if a < D {
-                (x[a] / cell).floor() as i64
-            } else {
-                0
-            }
-        })
-    };
-    let mut grid: HashMap<[i64; 3], Vec<(usize, f64)>> = HashMap::new();
-    for (&i, &s) in started.iter().zip(&surface) {
-        grid.entry(key(&p.pos[i])).or_default().push((i, s));
-    }
+    // the walls take the started liquid's pressure: a cell grid over the liquid alone
+    let liquid_pos: Vec<_> = started.iter().map(|&i| p.pos[i]).collect();
+    let mut grid = CellGrid::<D>::new(kernel.support());
+    grid.build(&liquid_pos)?;
+    let sorted: Vec<_> = grid
+        .perm()
+        .iter()
+        .map(|&k| liquid_pos[k as usize])
+        .collect();
+    let sorted_surface: Vec<f64> = grid.perm().iter().map(|&k| surface[k as usize]).collect();
     for w in 0..p.len() {
         if p.kind[w] != Kind::Fixed {
             continue;
         }
-        let c = key(&p.pos[w]);
         let (mut sw, mut swp) = (0.0, 0.0);
-        let reach = |a: usize| if a < D { -1..=1 } else { 0..=0 };
-        for dx0 in reach(0) {
-            for dx1 in reach(1) {
-                for dx2 in reach(2) {
-                    let k = [c[0] + dx0, c[1] + dx1, c[2] + dx2];
-                    for &(f, s) in grid.get(&k).map(Vec::as_slice).unwrap_or(&[]) {
-                        let wf = kernel.w((p.pos[f] - p.pos[w]).norm());
-                        sw += wf;
-                        // rho0 g (z_s - z_f) + rho0 g (z_f - z_w)
-                        swp += wf * rho0 * g * (s - p.pos[w][D - 1]);
-                    }
-                }
-            }
-        }
+        grid.for_each_neighbor(&sorted, &p.pos[w], kernel.support(), |j, _, r2| {
+            let wf = kernel.w(r2.sqrt());
+            sw += wf;
+            // rho0 g (z_s - z_f) + rho0 g (z_f - z_w)
+            swp += wf * rho0 * g * (sorted_surface[j] - p.pos[w][D - 1]);
+        });
         if sw > 0.0 {
             let f = eos.density((swp / sw).max(0.0)) / rho0;
             p.rho[w] *= f;
             p.mass[w] *= f;
         }
     }
-    started.len()
+    Ok(started.len())
 }
 
 /// The free-surface height above each particle of `idx` (same order): columns by x (and y)
@@ -166,7 +153,7 @@ mod tests {
         }
         let liquid = vec![true; p.len()];
         let kernel = Kernel::<2>::new(KernelKind::CubicSpline, 1.3 * dx);
-        let n = hydrostatic_start(&mut p, &liquid, dx, 9.81, &eos, &kernel);
+        let n = hydrostatic_start(&mut p, &liquid, dx, 9.81, &eos, &kernel).unwrap();
         assert_eq!(n, 52);
         for i in 0..p.len() {
             let z = p.pos[i][1];
@@ -211,8 +198,14 @@ mod tests {
             gamma: 7.0,
         };
         let k = Kernel::<2>::new(KernelKind::CubicSpline, 0.013);
-        assert_eq!(hydrostatic_start(&mut p, &[false], 0.01, 9.81, &eos, &k), 0);
-        assert_eq!(hydrostatic_start(&mut p, &[true], 0.01, 0.0, &eos, &k), 0);
+        assert_eq!(
+            hydrostatic_start(&mut p, &[false], 0.01, 9.81, &eos, &k).unwrap(),
+            0
+        );
+        assert_eq!(
+            hydrostatic_start(&mut p, &[true], 0.01, 0.0, &eos, &k).unwrap(),
+            0
+        );
         assert_eq!(p.rho[0], 1000.0);
     }
 }

@@ -177,12 +177,14 @@ pub fn run<const D: usize, E>(
             Sampling::EveryStep => true,
             Sampling::Interval(dt) => due(index, dt),
         };
-        let sensor = ctl.sensor_interval.is_some_and(|dt| due(sensor_index, dt));
-        if sensor {
-            // one reading per multiple reached (a step longer than the interval skips some)
-            let dt = ctl.sensor_interval.unwrap_or(1.0);
-            sensor_index = ((sim.time + 1e-12) / dt).floor() as usize + 1;
-        }
+        let sensor = match ctl.sensor_interval {
+            Some(dt) if due(sensor_index, dt) => {
+                // one reading per multiple reached (a step longer than the interval skips some)
+                sensor_index = ((sim.time + 1e-12) / dt).floor() as usize + 1;
+                true
+            }
+            _ => false,
+        };
         if row || sensor {
             if let Err(e) = sample(sim, &mut index, row, sensor) {
                 reporter.finish();

@@ -522,12 +522,7 @@ fn run_dim<const D: usize>(design: &Design, opts: &RunOptions) -> Result<RunOutp
         end_time: design.excitation.end_time,
         sampling: Sampling::Interval(design.output.interval),
         frame_every: opts.vtk_every,
-        sensor_interval: (!sensors.is_empty()).then(|| {
-            design
-                .output
-                .sensor_rate
-                .map_or(design.output.interval, |r| 1.0 / r)
-        }),
+        sensor_interval: sensors.schedule(design.output.sensor_rate, design.output.interval),
         progress: opts.progress,
     };
     let (mut t_gauges, mut t_frames) = (0.0, 0.0);
@@ -602,7 +597,7 @@ fn run_dim<const D: usize>(design: &Design, opts: &RunOptions) -> Result<RunOutp
         sensor_readings: if sensors.is_empty() {
             Table::default()
         } else {
-            sensors.table().clone()
+            sensors.table()
         },
     })
 }

@@ -90,24 +90,27 @@ pub struct SensorFigures {
 /// `sensors.csv`: a time column and one column per sensor, at the sensors' sampling rate.
 pub struct SensorTable<const D: usize> {
     sensors: Vec<WallSensor<D>>,
-    table: Table,
-    /// (t, readings) of every row, for the figures
+    /// the sensors' names
+    names: Vec<String>,
+    /// (t, readings) of every row
     values: Vec<(f64, Vec<f64>)>,
 }
 
 impl<const D: usize> SensorTable<D> {
     /// A table of these sensors, empty so far.
     pub fn new(sensors: Vec<(String, WallSensor<D>)>) -> Self {
-        let mut header = vec!["t".to_string()];
-        header.extend(sensors.iter().map(|s| s.0.clone()));
+        let (names, sensors) = sensors.into_iter().unzip();
         SensorTable {
-            sensors: sensors.into_iter().map(|s| s.1).collect(),
-            table: Table {
-                header,
-                rows: Vec::new(),
-            },
+            sensors,
+            names,
             values: Vec::new(),
         }
+    }
+
+    /// The run loop's sensor schedule (s): 1 / `rate` when given, else the output `interval`;
+    /// None without sensors.
+    pub fn schedule(&self, rate: Option<f64>, interval: f64) -> Option<f64> {
+        (!self.sensors.is_empty()).then(|| rate.map_or(interval, |r| 1.0 / r))
     }
 
     /// Whether the scene has sensors (none: no file, nothing read).
@@ -115,21 +118,29 @@ impl<const D: usize> SensorTable<D> {
         self.sensors.is_empty()
     }
 
-    /// Read every sensor into a new row (t with 7 decimals, values in Pa as `{:.6e}`).
+    /// Read every sensor into a new row.
     pub fn sample(&mut self, sim: &Simulation<D>) {
         if self.sensors.is_empty() {
             return;
         }
         let v: Vec<f64> = self.sensors.iter().map(|s| s.read(sim)).collect();
-        let mut row = vec![format!("{:.7}", sim.time)];
-        row.extend(v.iter().map(|x| format!("{x:.6e}")));
-        self.table.rows.push(row);
         self.values.push((sim.time, v));
     }
 
-    /// The table written so far.
-    pub fn table(&self) -> &Table {
-        &self.table
+    /// The readings so far as `sensors.csv` (t with 7 decimals, values in Pa as `{:.6e}`).
+    pub fn table(&self) -> Table {
+        let mut header = vec!["t".to_string()];
+        header.extend(self.names.iter().cloned());
+        let rows = self
+            .values
+            .iter()
+            .map(|(t, v)| {
+                let mut row = vec![format!("{t:.7}")];
+                row.extend(v.iter().map(|x| format!("{x:.6e}")));
+                row
+            })
+            .collect();
+        Table { header, rows }
     }
 }
 
@@ -153,7 +164,7 @@ impl<const D: usize> SensorTable<D> {
                     (d.iter().map(|x| x * x).sum::<f64>() / d.len() as f64).sqrt()
                 };
                 SensorFigures {
-                    name: self.table.header[k + 1].clone(),
+                    name: self.names[k].clone(),
                     peak,
                     peak_time,
                     noise,

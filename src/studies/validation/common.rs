@@ -117,21 +117,16 @@ impl ScenarioRun {
     }
 }
 
-/// Load a scene, set the density approach and kernel (and dx when given), run it into `work`
-/// and read its probes.
-pub fn run_scene_variant(
+/// Load a scene, change its solver options with `solver` (and dx when given) and run it
+/// quietly into `work`: the scene as run and its summary.
+pub fn run_scene_with(
     scene_path: &Path,
-    density: DensityMethod,
-    kernel: KernelKind,
     dx: Option<f64>,
     work: &Path,
-) -> Result<ScenarioRun, String> {
+    solver: impl FnOnce(&mut SolverOptions),
+) -> Result<(Scene, crate::scene::RunSummary), String> {
     let mut scene = Scene::from_file(scene_path).map_err(|e| e.to_string())?;
-    scene.solver = SolverOptions {
-        density,
-        kernel,
-        ..scene.solver.clone()
-    };
+    solver(&mut scene.solver);
     if let Some(dx) = dx {
         scene.dx = dx;
     }
@@ -144,6 +139,34 @@ pub fn run_scene_variant(
         crate::scene::SceneRun::quiet(),
     )
     .map_err(|e| e.to_string())?;
+    Ok((scene, summary))
+}
+
+/// The lines of a report naming every run that stopped early and why.
+pub fn stopped_lines<'a>(
+    md: &mut String,
+    runs: impl IntoIterator<Item = (&'a str, &'a Option<String>)>,
+) {
+    for (variant, failure) in runs {
+        if let Some(f) = failure {
+            md.push_str(&format!("\n`{variant}` stopped: {f}\n"));
+        }
+    }
+}
+
+/// Load a scene, set the density approach and kernel (and dx when given), run it into `work`
+/// and read its probes.
+pub fn run_scene_variant(
+    scene_path: &Path,
+    density: DensityMethod,
+    kernel: KernelKind,
+    dx: Option<f64>,
+    work: &Path,
+) -> Result<ScenarioRun, String> {
+    let (scene, summary) = run_scene_with(scene_path, dx, work, |s| {
+        s.density = density;
+        s.kernel = kernel;
+    })?;
     let p = work.join("probes.csv");
     let t = Table::read(&p)?;
     let cols: Vec<Vec<f64>> = (0..t.header.len())

@@ -4,11 +4,10 @@
 //! it, the sensors' sample-to-sample noise and the run time. Times are t sqrt(g/H), pressures
 //! p / (rho0 g H).
 
-use super::common::{interpolate, read_columns, write};
+use super::common::{interpolate, read_columns, run_scene_with, stopped_lines, write};
 use crate::io::csv::{fixed, Table};
 use crate::io::plot::{self, Series};
-use crate::scene::{run_loaded, Scene, SceneRun};
-use crate::sph::options::SolverOptions;
+use crate::scene::Scene;
 use crate::sph::solver::Diffusion;
 use serde::Serialize;
 use std::fmt::Write;
@@ -209,24 +208,10 @@ pub fn pressure_run(
     meas: &Measured,
     work: &Path,
 ) -> Result<PressureResult, String> {
-    let mut scene = Scene::from_file(scene_path).map_err(|e| e.to_string())?;
-    scene.solver = SolverOptions {
-        diffusion: Some(v.diffusion),
-        delta: v.delta,
-        ..scene.solver.clone()
-    };
-    if let Some(dx) = dx {
-        scene.dx = dx;
-    }
-    let dir = scene_path.parent().unwrap_or(Path::new("."));
-    let s = run_loaded(
-        &scene,
-        &scene_path.display().to_string(),
-        dir,
-        work,
-        SceneRun::quiet(),
-    )
-    .map_err(|e| e.to_string())?;
+    let (scene, s) = run_scene_with(scene_path, dx, work, |o| {
+        o.diffusion = Some(v.diffusion);
+        o.delta = v.delta;
+    })?;
     let p = work.join("sensors.csv");
     let t = Table::read(&p)?;
     let (i1, i2) = (t.column("P1", &p)?, t.column("P2", &p)?);
@@ -421,14 +406,10 @@ pub fn pressure_report(
             r.status
         );
     }
-    for r in results.iter().filter(|r| r.failure.is_some()) {
-        let _ = writeln!(
-            md,
-            "\n`{}` stopped: {}",
-            r.variant,
-            r.failure.clone().unwrap_or_default()
-        );
-    }
+    stopped_lines(
+        &mut md,
+        results.iter().map(|r| (r.variant.as_str(), &r.failure)),
+    );
     let _ = writeln!(md, "\n![P1](p1.svg)\n\n![P2](p2.svg)\n\nCurves: `sensors-K.csv` (t*, P1*, P2*), K the row of the table from 0 (the measured row not counted).");
     let p = out.join("summary.csv");
     summary

@@ -1,7 +1,7 @@
 //! The seed's dam break over a ramp: a column released against a 45-degree ramp of Monaghan
 //! repulsive particles; Ritter's bound before the toe, no liquid through the ramp.
 
-use super::common::{run_scene_variant, variants, write};
+use super::common::{run_scene_variant, stopped_lines, variants, write};
 use crate::io::csv::{fixed, Table};
 use crate::io::plot::{self, Series};
 use crate::sph::kernel::KernelKind;
@@ -238,14 +238,10 @@ pub fn ramp_report(
         let p = out.join(format!("curves-{k}.csv"));
         crate::io::csv::write(&p, &rows).map_err(|e| format!("{}: {e}", p.display()))?;
     }
-    for r in results.iter().filter(|r| r.failure.is_some()) {
-        let _ = writeln!(
-            md,
-            "\n`{}` stopped: {}",
-            r.variant,
-            r.failure.clone().unwrap_or_default()
-        );
-    }
+    stopped_lines(
+        &mut md,
+        results.iter().map(|r| (r.variant.as_str(), &r.failure)),
+    );
     let _ = writeln!(md, "\n![height](height.svg)\n\n![front](front.svg)\n\nNot checked: the front against Martin & Moyce before the ramp. Their Table 2 here is for the column of height 2a (n^2 = 2); the square column (n^2 = 1) accelerates over a shorter time, so the two do not collapse at T < 2 even in M&M's scaling T = n t sqrt(g/a), and the n^2 = 1 table is not among the shipped data. The n^2 = 2 comparison is the `dambreak-2d` case. After the ramp the front is a jet of spray: SR/SR0 then follows its leading particles. Curves: `curves-K.csv`, K the row of the table from 0.");
     let p = out.join("summary.csv");
     summary
