@@ -83,6 +83,64 @@ def svg_plot(curves, title, path):
         f.write("\n".join(out) + "\n")
 
 
+def rel(a, b):
+    """(a - b) / b in percent, as text."""
+    return f"{100.0 * (a - b) / b:+.1f} %" if b else "-"
+
+
+def comparison(runs, dxs):
+    """The 3D-against-2D and the 5-against-3.5 mm differences, from the runs' metrics."""
+    out = ["## 3D against 2D\n"]
+    out.append(
+        "| design | dx | whole peak H/L, 3D vs 2D | accel. integral | free integral | "
+        "peak sloshing force |"
+    )
+    out.append("|---|---|---|---|---|---|")
+    for design, label, _ in DESIGNS:
+        for dx in dxs:
+            r = runs.get((design, dx), {})
+            if 3 not in r or 2 not in r:
+                continue
+            m3, m2 = r[3], r[2]
+            a3, a2 = phase(m3, "acceleration"), phase(m2, "acceleration")
+            f3, f2 = phase(m3, "free"), phase(m2, "free")
+            out.append(
+                f"| {label} | {dx} | {rel(m3['peak_h_over_l'], m2['peak_h_over_l'])} | "
+                f"{rel(a3['integrated_sloshing'], a2['integrated_sloshing'])} | "
+                f"{rel(f3['integrated_sloshing'], f2['integrated_sloshing']) if f3 and f2 else '-'} | "
+                f"{rel(m3['peak_sloshing_force'], m2['peak_sloshing_force'])} |"
+            )
+    out.append(
+        "\nWhere they differ and why: the 2D model has no side walls (an infinitely wide tank), "
+        "the 3D one has two, each with the DBC wall's gap (the liquid stands about half a dx off "
+        "it) and the shear of its wall layer, which the table's differences include; and holes "
+        "are real only in 3D: in 2D a row of holes is a "
+        "slot of the same open area per width, which the generator refuses below dx (the seed's "
+        "perforated baffles at 5 and 3.5 mm), so that design has no 2D counterpart here.\n"
+    )
+    if len(dxs) > 1:
+        fine, coarse = dxs[0], dxs[-1]
+        out.append(f"## 3D: {fine} against {coarse}\n")
+        out.append("| design | whole peak H/L | whole integral | accel. peak H/L | volume drift |")
+        out.append("|---|---|---|---|---|")
+        for design, label, _ in DESIGNS:
+            a = runs.get((design, fine), {}).get(3)
+            b = runs.get((design, coarse), {}).get(3)
+            if a is None or b is None:
+                continue
+            out.append(
+                f"| {label} | {a['peak_h_over_l']:.4f} vs {b['peak_h_over_l']:.4f} "
+                f"({rel(a['peak_h_over_l'], b['peak_h_over_l'])}) | "
+                f"{a['integrated_sloshing']:.4f} vs {b['integrated_sloshing']:.4f} "
+                f"({rel(a['integrated_sloshing'], b['integrated_sloshing'])}) | "
+                f"{phase(a, 'acceleration')['peak_h_over_l']:.4f} vs "
+                f"{phase(b, 'acceleration')['peak_h_over_l']:.4f} | "
+                f"{a['max_volume_drift']:.1e} vs {b['max_volume_drift']:.1e} |"
+            )
+        out.append("")
+    return out
+
+
 def main():
     root = sys.argv[1] if len(sys.argv) > 1 else "results/tank-3d"
     dxs = sorted(
@@ -95,15 +153,20 @@ def main():
     md = ["# The tank in 3D against 2D\n"]
     md.append(
         "The three shipped designs (Rajagounder tank 0.370 x 0.140 x 0.30 m, 25 % fill, "
-        "a = 1.6 m/s^2 for 1 s, then 1 s free) run by `sloshing-opt eval` in 3D and in 2D at the "
-        "same dx; measurement v2 (heights extrapolated to the wall faces from gauges 15 and 30 mm "
-        "off them, the exact tank at every dx, Fourtakas diffusion). Runs: `scripts/tank_3d_runs.sh` "
-        "(each line is `sloshing-opt eval designs/<design>.toml --dim D --dx DX --out "
+        "a = 1.6 m/s^2 for 1 s, then 1.5 s free: end 2.5 s) run by `sloshing-opt eval` in 3D and in "
+        "2D at the same dx; measurement v3 (heights at the wall faces extrapolated from gauge lines "
+        "15 and 30 mm off them, each reading the liquid column standing on the floor; the exact "
+        "tank at every dx; Fourtakas diffusion; DBC walls, the default). Runs: "
+        "`scripts/tank_3d_runs.sh 0.005` and `PRECISION=mixed scripts/tank_3d_runs.sh 0.0035` (each "
+        "line is `sloshing-opt eval designs/<design>.toml --dim D --dx DX [--precision mixed] --out "
         "results/tank-3d/<design>-<D>d-<DX>`); this report: `python3 scripts/tank_3d_report.py`. "
-        "Wall times are of this 2-core machine, measured while other work (tests, other runs) shared "
+        "A dim marked `mixed` ran the f32 force loop (`--precision mixed`), which reproduces the "
+        "f64 peak H/L and volume drift of these designs within 0.5 % (results/bench/precision). "
+        "Wall times are of this 2-core machine, measured while other work (tests, builds) shared "
         "the cores at times: upper bounds.\n"
     )
     colours = ["#1f77b4", "#d62728", "#2ca02c"]
+    runs = {}
     for dxs_name in dxs:
         md.append(f"## dx = {dxs_name}\n")
         md.append(
@@ -132,8 +195,10 @@ def main():
                     if free
                     else ("-", "-")
                 )
+                mixed = " mixed" if m.get("precision") == "mixed" else ""
+                runs.setdefault((design, dxs_name), {})[dim] = m
                 md.append(
-                    f"| {label} | {dim}D | {m['baffle_volume_m3']:.3e} | {m['fluid_particles'] + m['boundary_particles']:,} | "
+                    f"| {label} | {dim}D{mixed} | {m['baffle_volume_m3']:.3e} | {m['fluid_particles'] + m['boundary_particles']:,} | "
                     f"{m['steps']:,} | {m['wall_seconds']:.0f} | {m['status']} | "
                     f"{acc['peak_h_over_l']:.4f} | {acc['peak_tau']:.3f} | "
                     f"{acc['integrated_sloshing']:.4f} | {fr[0]} | {fr[1]} | "
@@ -147,6 +212,7 @@ def main():
         plot = f"hl_tau_{dxs_name}.svg"
         svg_plot(curves, f"H/L against tau, dx = {dxs_name} (solid 3D, dashed 2D)", os.path.join(root, plot))
         md.append(f"\n![H/L against tau at dx = {dxs_name}]({plot})\n")
+    md.extend(comparison(runs, dxs))
     with open(os.path.join(root, "report.md.tmp"), "w") as f:
         f.write("\n".join(md) + "\n")
     os.replace(os.path.join(root, "report.md.tmp"), os.path.join(root, "report.md"))

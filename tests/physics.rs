@@ -5,6 +5,7 @@
 use nalgebra::SVector;
 use sloshing_opt::sph::equations::Tait;
 use sloshing_opt::sph::kernel::KernelKind;
+use sloshing_opt::sph::options::BoundaryMethod;
 use sloshing_opt::sph::particles::{group, Kind, Particles};
 use sloshing_opt::sph::solver::{
     BodyForce, DensityMethod, Diffusion, Repulsion, SimParams, Simulation,
@@ -54,6 +55,7 @@ fn free_params(density: DensityMethod) -> SimParams<2> {
         dt_floor: 1e-9,
         skin: 0.1,
         precision: sloshing_opt::sph::solver::Precision::F64,
+        ghosts: Vec::new(),
     }
 }
 
@@ -128,10 +130,19 @@ damping_until = 4.0
     ))
 }
 
-/// Test 4: a 2D tank at rest for 1 s stays at rest with hydrostatic pressure.
+/// Test 4: a 2D tank at rest for 1 s stays at rest with hydrostatic pressure, with DBC walls
+/// (the default) and with mDBC walls.
 #[test]
 fn hydrostatic_tank_stays_at_rest() {
-    let d = design(
+    // measured (Fourtakas diffusion): DBC mid-depth +0.27 %, floor -0.38 %, v_max 4.7e-4 m/s;
+    // mDBC mid-depth +0.66 %, floor -0.12 %, v_max 1.7e-3 m/s (the wall particles follow the
+    // liquid's density every step, and the liquid next to them settles closer to the walls)
+    hydrostatic_check(BoundaryMethod::FixedParticles, 0.005);
+    hydrostatic_check(BoundaryMethod::Mdbc, 0.01);
+}
+
+fn hydrostatic_check(boundary: BoundaryMethod, mid_tolerance: f64) {
+    let mut d = design(
         r#"
 name = "hydrostatic"
 [tank]
@@ -148,6 +159,7 @@ dx = 0.005
 dim = 2
 "#,
     );
+    d.solver.boundary = boundary;
     let setup = generate::<2>(&d).unwrap();
     let depth = setup.realised.fill_height;
     let mut sim = Simulation::new(setup.params.clone(), setup.particles).unwrap();
@@ -158,8 +170,8 @@ dim = 2
         .filter(|&k| sim.particles.kind[k] == Kind::Fluid)
         .map(|k| sim.particles.vel[k].norm())
         .fold(0.0, f64::max);
-    // measured: v_max 4.75e-4 m/s at t = 1 s (0.05 % of the shallow-water speed); the limit is
-    // about four times that
+    // measured: v_max 2.3e-4 m/s (DBC), 1.7e-3 m/s (mDBC) at t = 1 s (0.02 % and 0.2 % of the
+    // shallow-water speed); the limit is 0.2 % of it
     let limit = 0.002 * (g * depth).sqrt();
     assert!(
         vmax < limit,
@@ -221,15 +233,15 @@ dim = 2
     let err = (p_floor - expect).abs() / expect;
     let err_mid = (p_mid - want_mid).abs() / want_mid;
     println!(
-        "hydrostatic: v_max {vmax:.2e} m/s (limit {limit:.2e}), kernel moment m1 = {m1:.4}, mid-depth pressure {p_mid:.1} Pa vs rho0 g h0/(2 m1) = {want_mid:.1} Pa ({:+.2} %), floor pressure {p_floor:.1} Pa vs rho0 g h0/m1 = {expect:.1} Pa ({:+.2} %)",
+        "hydrostatic ({boundary:?}): v_max {vmax:.2e} m/s (limit {limit:.2e}), kernel moment m1 = {m1:.4}, mid-depth pressure {p_mid:.1} Pa vs rho0 g h0/(2 m1) = {want_mid:.1} Pa ({:+.2} %), floor pressure {p_floor:.1} Pa vs rho0 g h0/m1 = {expect:.1} Pa ({:+.2} %)",
         100.0 * (p_mid - want_mid) / want_mid,
         100.0 * (p_floor - expect) / expect
     );
-    // measured (Fourtakas diffusion): mid-depth +0.27 %, floor -0.38 % (the floor value mixes
-    // the Shepard pressure of the first rows and the floor layer's); Molteni-Colagrossi
-    // diffusion, which diffuses the hydrostatic density gradient, read the floor 0.9 % lower
+    // the floor value mixes the Shepard pressure of the first rows and the floor layer's;
+    // Molteni-Colagrossi diffusion, which diffuses the hydrostatic density gradient, read the
+    // floor 0.9 % lower (DBC)
     assert!(
-        err_mid < 0.005,
+        err_mid < mid_tolerance,
         "mid-depth pressure {p_mid:.1} Pa against {want_mid:.1} Pa ({:.2} %)",
         100.0 * err_mid
     );
@@ -244,7 +256,8 @@ dim = 2
     let c0 = sim.params.eos.c0;
     let settle = (1.0 / m1 - 1.0) * g * 0.5 * depth / (c0 * c0);
     println!("hydrostatic: volume drift {drift:.2e} (settling compression {settle:.2e})");
-    // measured: -1.54e-5 over 1 s against -1.2e-5 expected; the limit is twice the expected
+    // measured: -1.54e-5 (DBC), -1.99e-5 (mDBC) over 1 s against -1.2e-5 expected; the limit
+    // is twice the expected
     assert!(drift.abs() < 2.0 * settle, "volume drift {drift:e}");
     // no particle left the tank (the domain check would have stopped the run) and all are inside
     for k in 0..sim.particles.len() {
@@ -283,11 +296,16 @@ damping_until = 4.0
 
 /// The wall heights of the settled tilt (mean h_right and h_left over 4..6 s) against the exact
 /// h0 +- (a/g) L/2, as relative errors (right, left), with the design's diffusion or `diffusion`.
-fn wall_height_errors(dx: f64, diffusion: Option<Diffusion>) -> (f64, f64) {
+fn wall_height_errors(
+    dx: f64,
+    diffusion: Option<Diffusion>,
+    boundary: BoundaryMethod,
+) -> (f64, f64) {
     let mut d = wall_tilt_design(dx);
     if diffusion.is_some() {
         d.solver.diffusion = diffusion;
     }
+    d.solver.boundary = boundary;
     let out = run_design(&d, &RunOptions::default()).unwrap();
     assert!(out.failure.is_none(), "{:?}", out.failure);
     let g = &out.metrics.geometry;
@@ -302,7 +320,7 @@ fn wall_height_errors(dx: f64, diffusion: Option<Diffusion>) -> (f64, f64) {
         left / (g.fill_height - rise) - 1.0,
     );
     println!(
-        "steady tilt at dx = {dx} ({}): right wall {right:.5} m against h0 + (a/g) L/2 = {:.5} m ({:+.2} %), left wall {left:.5} m against {:.5} m ({:+.2} %)",
+        "steady tilt at dx = {dx} ({}, {boundary:?}): right wall {right:.5} m against h0 + (a/g) L/2 = {:.5} m ({:+.2} %), left wall {left:.5} m against {:.5} m ({:+.2} %)",
         diffusion.map_or("design default", |d| d.name()),
         g.fill_height + rise,
         100.0 * er,
@@ -313,15 +331,17 @@ fn wall_height_errors(dx: f64, diffusion: Option<Diffusion>) -> (f64, f64) {
 }
 
 /// The free-surface height at the wall face on the steady tilt (issue 14: within 1 %).
-/// Measured at dx = 5 mm: right wall +1.32 %, left wall -0.38 % (3 mm: +0.78 %, 2 mm: +0.55 %,
-/// the ignored test). The gauge reads the exact level on the lattice at rest
-/// (`tank_is_exact_at_every_dx`); the excess is the settled SPH surface's, which stands above
-/// the plane and shrinks with dx. The bound at 5 mm is 1.5 % for that reason. The same tilt with
-/// the Molteni-Colagrossi diffusion, which diffuses the hydrostatic density gradient: right
-/// +1.20 %, left -6.29 % (the surface too steep): the reason tanks use Fourtakas's.
+/// Measured at dx = 5 mm with DBC walls (the default): right wall +1.32 %, left wall -0.38 %
+/// (3 mm: +0.78 %, 2 mm: +0.55 %, the ignored test). The gauge reads the exact level on the
+/// lattice at rest (`tank_is_exact_at_every_dx`); the excess is the settled SPH surface's,
+/// which stands above the plane and shrinks with dx. The DBC bound at 5 mm is 1.5 % for that
+/// reason. With mDBC walls (`boundary = "mdbc"`, the wall particles at the liquid's density
+/// extrapolated through their ghost nodes): right +0.23 %, left -0.85 %, within 1 %. The same
+/// tilt with the Molteni-Colagrossi diffusion, which diffuses the hydrostatic density gradient:
+/// right +1.20 %, left -6.29 % (DBC; the surface too steep): the reason tanks use Fourtakas's.
 #[test]
 fn steady_tilt_height_at_the_wall() {
-    let (right, left) = wall_height_errors(0.005, None);
+    let (right, left) = wall_height_errors(0.005, None, BoundaryMethod::FixedParticles);
     assert!(
         right.abs() < 0.015,
         "right wall {:+.2} % at dx = 5 mm",
@@ -332,30 +352,41 @@ fn steady_tilt_height_at_the_wall() {
         "left wall {:+.2} % at dx = 5 mm",
         100.0 * left
     );
-    let (_, mc_left) = wall_height_errors(0.005, Some(Diffusion::MolteniColagrossi));
+    let (_, mc_left) = wall_height_errors(
+        0.005,
+        Some(Diffusion::MolteniColagrossi),
+        BoundaryMethod::FixedParticles,
+    );
     assert!(
         left.abs() < mc_left.abs(),
         "Fourtakas left wall {left:+.4} against Molteni-Colagrossi {mc_left:+.4}"
     );
+    let (right, left) = wall_height_errors(0.005, None, BoundaryMethod::Mdbc);
+    for (wall, e) in [("right", right), ("left", left)] {
+        assert!(
+            e.abs() < 0.01,
+            "mDBC: {wall} wall {:+.2} % at dx = 5 mm",
+            100.0 * e
+        );
+    }
 }
 
-/// The same at dx = 3 and 2 mm, within 1 % (4 minutes on 2 cores; run by CI:
-/// `cargo test --release --test physics -- --ignored`).
+/// The same at dx = 3 and 2 mm, within 1 %, with DBC and with mDBC walls (8 minutes on 2
+/// cores; run by CI: `cargo test --release --test physics -- --ignored`).
 #[test]
 #[ignore]
 fn steady_tilt_height_at_the_wall_fine() {
-    for dx in [0.003, 0.002] {
-        let (right, left) = wall_height_errors(dx, None);
-        assert!(
-            right.abs() < 0.01,
-            "right wall {:+.2} % at dx = {dx}",
-            100.0 * right
-        );
-        assert!(
-            left.abs() < 0.01,
-            "left wall {:+.2} % at dx = {dx}",
-            100.0 * left
-        );
+    for boundary in [BoundaryMethod::FixedParticles, BoundaryMethod::Mdbc] {
+        for dx in [0.003, 0.002] {
+            let (right, left) = wall_height_errors(dx, None, boundary);
+            for (wall, e) in [("right", right), ("left", left)] {
+                assert!(
+                    e.abs() < 0.01,
+                    "{boundary:?}: {wall} wall {:+.2} % at dx = {dx}",
+                    100.0 * e
+                );
+            }
+        }
     }
 }
 

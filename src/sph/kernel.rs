@@ -236,6 +236,16 @@ impl<const D: usize> Kernel<D> {
         self.amplitude() * self.profile(r * self.inv_scale).1 * self.inv_scale
     }
 
+    /// W(r) and dW/dr together (one profile evaluation).
+    #[inline(always)]
+    pub fn w_and_dw_dr(&self, r: f64) -> (f64, f64) {
+        if r >= self.support {
+            return (0.0, 0.0);
+        }
+        let (f, df, _) = self.profile(r * self.inv_scale);
+        (self.amp * f, self.amp * df * self.inv_scale)
+    }
+
     /// d^2W/dr^2 (1/m^(D+2)).
     #[inline(always)]
     pub fn d2w_dr2(&self, r: f64) -> f64 {

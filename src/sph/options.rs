@@ -18,6 +18,11 @@ pub enum BoundaryMethod {
     Repulsive,
     /// tank walls as reflective planes with damping; baffles stay fixed particles
     Reflective,
+    /// fixed boundary particles whose density is the liquid's at their ghost node, their
+    /// mirror image across the wall face (modified DBC, English et al. 2022, Comput. Part.
+    /// Mech. 9, 1), with the tank's faces also reflective planes so that no particle creeps
+    /// through a wall; the middle layer of a baffle plate with an odd number of layers stays DBC
+    Mdbc,
 }
 
 /// Solver options. All have defaults.
@@ -71,7 +76,7 @@ pub struct SolverOptions {
     /// fingerprint
     #[serde(skip_serializing_if = "Option::is_none")]
     pub precision: Option<Precision>,
-    /// walls and baffles: fixed-particles (default), repulsive, reflective
+    /// walls and baffles: fixed-particles (default), mdbc, repulsive, reflective
     pub boundary: BoundaryMethod,
     /// fraction of normal velocity lost at a reflective wall; default 0.1
     pub wall_damping: f64,
@@ -153,6 +158,7 @@ impl SolverOptions {
             dt_floor: self.dt_floor_ratio * self.cfl * h / c0,
             skin: self.neighbour_skin,
             precision: self.precision.unwrap_or_default(),
+            ghosts: Vec::new(),
         }
     }
 }

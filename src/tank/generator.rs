@@ -222,13 +222,66 @@ pub fn generate<const D: usize>(design: &Design) -> Result<Setup<D>, DesignError
     let lat = Lattice::of(design, D == 3)?;
     let layout = BaffleLayout::of(design, &lat)?;
     let realised = layout.realise(design, &lat, D);
-    let params = tank_params::<D>(design, &realised);
+    let mut params = tank_params::<D>(design, &realised);
     let particles = tank_particles::<D>(design, &lat, &layout, &params);
+    if design.solver.boundary == BoundaryMethod::Mdbc {
+        params.ghosts = ghosts(&particles, &realised);
+    }
     Ok(Setup {
         particles,
         realised,
         params,
     })
+}
+
+/// mDBC ghost nodes by particle id: tank wall particles mirrored through the nearest point
+/// of the tank's inside (a corner particle through the corner), baffle particles across the
+/// nearest face of their plate (a side face, or the free edge: the top of a floor plate, the
+/// bottom of a hanging one). Particles on a plate's mid-plane (the middle layer of an odd
+/// count) get none and stay DBC: they are as far from both sides, with no one side to take
+/// the density from.
+fn ghosts<const D: usize>(p: &Particles<D>, g: &Realised) -> Vec<Option<SVector<f64, D>>> {
+    let hi = [g.length, g.width, g.height];
+    (0..p.len())
+        .map(|i| {
+            if p.kind[i] != Kind::Fixed {
+                return None;
+            }
+            let x = p.pos[i];
+            let mut out = x;
+            if p.group[i] == group::BAFFLE {
+                let xb = g
+                    .baffle_x
+                    .iter()
+                    .copied()
+                    .min_by(|a, b| (a - x[0]).abs().total_cmp(&(b - x[0]).abs()))?;
+                let t2 = 0.5 * g.baffle_thickness;
+                let top = g.baffle_bottom + g.baffle_height;
+                if (x[0] - xb).abs() < 0.25 * g.dx {
+                    return None;
+                }
+                let dxf = t2 - (x[0] - xb).abs();
+                let side = if x[0] >= xb { 1.0 } else { -1.0 };
+                let (dz, zface) = if g.baffle_bottom > 0.0 {
+                    (x[D - 1] - g.baffle_bottom, g.baffle_bottom)
+                } else {
+                    (top - x[D - 1], top)
+                };
+                if dxf <= dz {
+                    out[0] = 2.0 * (xb + side * t2) - x[0];
+                } else {
+                    out[D - 1] = 2.0 * zface - x[D - 1];
+                }
+                return Some(out);
+            }
+            for a in 0..D {
+                let lim = if a == D - 1 { hi[2] } else { hi[a] };
+                let c = x[a].clamp(0.0, lim);
+                out[a] = 2.0 * c - x[a];
+            }
+            Some(out)
+        })
+        .collect()
 }
 
 /// The tank on the lattice: the rows along each axis, liquid rows, wall layers.
@@ -599,7 +652,10 @@ fn tank_params<const D: usize>(design: &Design, realised: &Realised) -> SimParam
     }
     hi[D - 1] = realised.height;
     let mut walls = Vec::new();
-    if s.boundary == BoundaryMethod::Reflective {
+    if matches!(
+        s.boundary,
+        BoundaryMethod::Reflective | BoundaryMethod::Mdbc
+    ) {
         for a in 0..D {
             let mut n = SVector::<f64, D>::zeros();
             n[a] = 1.0;
@@ -667,7 +723,7 @@ fn tank_particles<const D: usize>(
         (0, 1)
     };
     let wall_kind = match s.boundary {
-        BoundaryMethod::FixedParticles => Some(Kind::Fixed),
+        BoundaryMethod::FixedParticles | BoundaryMethod::Mdbc => Some(Kind::Fixed),
         BoundaryMethod::Repulsive => Some(Kind::Repulsive),
         BoundaryMethod::Reflective => None,
     };
@@ -831,6 +887,71 @@ dim = 3
         assert_eq!(s.realised.baffle_volume_m3, 0.0);
         let s2 = generate::<2>(&design("")).unwrap();
         assert_eq!(s2.particles.count(Kind::Fluid), 74 * 7);
+    }
+
+    /// mDBC ghosts: a tank wall particle's ghost is its mirror image through the nearest
+    /// point of the tank (inside the tank, the midpoint on the tank's surface); a baffle
+    /// particle's lies outside its plate; the middle layer of a three-layer plate stays DBC (no
+    /// ghost); no ghost without `boundary = "mdbc"`.
+    #[test]
+    fn mdbc_ghosts_mirror_through_the_faces() {
+        let dbc = generate::<2>(&design(
+            "[baffles]\ncount = 2\nheight = 0.05\nthickness = 0.01",
+        ));
+        assert!(dbc.unwrap().params.ghosts.is_empty());
+        for (t, layers) in [(0.01, 2), (0.015, 3)] {
+            let d = design(&format!(
+                "[baffles]\ncount = 2\nheight = 0.05\nthickness = {t}\n[solver]\nboundary = \"mdbc\""
+            ));
+            let s = generate::<2>(&d).unwrap();
+            let (p, r) = (&s.particles, &s.realised);
+            let g = &s.params.ghosts;
+            assert_eq!(g.len(), p.len());
+            assert_eq!(
+                s.params.walls.len(),
+                4,
+                "the tank faces are reflective planes too"
+            );
+            let (mut walls, mut baffles) = (0, 0);
+            for i in 0..p.len() {
+                let x = p.pos[i];
+                match (p.kind[i], p.group[i], g[p.id[i] as usize]) {
+                    (Kind::Fluid, _, None) => {}
+                    (Kind::Fixed, group::WALL, Some(xg)) => {
+                        let mid = (x + xg) * 0.5;
+                        assert!(xg[0] > 0.0 && xg[0] < r.length && xg[1] > 0.0 && xg[1] < r.height);
+                        let on_face = [mid[0], r.length - mid[0], mid[1], r.height - mid[1]]
+                            .iter()
+                            .any(|d| d.abs() < 1e-12);
+                        assert!(on_face, "wall particle {x:?}: ghost {xg:?}");
+                        walls += 1;
+                    }
+                    (Kind::Fixed, group::BAFFLE, ghost) => {
+                        let xb = r
+                            .baffle_x
+                            .iter()
+                            .copied()
+                            .min_by(|a, b| (a - x[0]).abs().total_cmp(&(b - x[0]).abs()));
+                        let xb = xb.unwrap();
+                        let Some(xg) = ghost else {
+                            assert_eq!(layers, 3, "baffle particle {x:?} without a ghost");
+                            assert!((x[0] - xb).abs() < 1e-12);
+                            continue;
+                        };
+                        let outside = (xg[0] - xb).abs() > 0.5 * r.baffle_thickness
+                            || xg[1] > r.baffle_height;
+                        assert!(
+                            outside,
+                            "baffle particle {x:?}: ghost {xg:?} inside the plate"
+                        );
+                        baffles += 1;
+                    }
+                    other => panic!("particle {x:?}: {other:?}"),
+                }
+            }
+            assert!(walls > 0);
+            assert!(baffles > 0);
+        }
     }
 
     #[test]

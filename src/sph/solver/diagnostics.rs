@@ -133,6 +133,8 @@ impl<const D: usize> Simulation<D> {
             + (self.pos32.capacity() + self.acc32.capacity()) * 16
             + self.grid.heap_bytes()
             + self.lists.heap_bytes()
+            + self.ghost_lists.bytes()
+            + self.params.ghosts.capacity() * size_of::<Option<SVector<f64, D>>>()
     }
 
     /// Mean number of neighbours (within the kernel support, self excluded, all kinds) of the

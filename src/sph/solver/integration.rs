@@ -96,6 +96,9 @@ impl<const D: usize> Simulation<D> {
         if !rate {
             self.summation_density();
         }
+        if !self.params.ghosts.is_empty() {
+            self.mdbc();
+        }
         let t3 = std::time::Instant::now();
         self.compute_forces();
         let t4 = std::time::Instant::now();

@@ -13,6 +13,7 @@
 mod diagnostics;
 mod forces;
 mod integration;
+mod mdbc;
 mod pair;
 mod params;
 mod slabs;
@@ -114,6 +115,8 @@ pub struct Simulation<const D: usize> {
     /// per grid cell: does it hold a fluid particle (lets wall particles far from the liquid
     /// skip their neighbour loop)
     cell_has_fluid: Vec<bool>,
+    /// mDBC: the wet wall particles and the fluid near their ghost nodes (empty with DBC)
+    ghost_lists: mdbc::GhostLists<D>,
     scratch_k: Vec<Kind>,
     scratch_u8: Vec<u8>,
     scratch_u32: Vec<u32>,
@@ -152,6 +155,7 @@ impl<const D: usize> Simulation<D> {
             acc32: Vec::new(),
             has_repulsive,
             cell_has_fluid: Vec::new(),
+            ghost_lists: mdbc::GhostLists::default(),
             scratch_k: Vec::with_capacity(n),
             scratch_u8: Vec::with_capacity(n),
             scratch_u32: Vec::with_capacity(n),
@@ -161,6 +165,9 @@ impl<const D: usize> Simulation<D> {
         sim.predict(0.0);
         if sim.params.density == DensityMethod::Summation {
             sim.summation_density();
+        }
+        if !sim.params.ghosts.is_empty() {
+            sim.mdbc();
         }
         sim.compute_forces();
         let stats = sim.finish_kick(0.0);
@@ -238,6 +245,9 @@ impl<const D: usize> Simulation<D> {
             |k, x| (sym[k].distance(x) < radius).then(|| sym[k].mirror_point(x)),
             radius,
         );
+        if !self.params.ghosts.is_empty() {
+            self.build_ghost_lists();
+        }
         self.moved = 0.0;
         Ok(())
     }
@@ -365,6 +375,7 @@ mod tests {
             dt_floor: 1e-12,
             skin: 0.1,
             precision: Precision::F64,
+            ghosts: Vec::new(),
         };
         Simulation::new(prm, p).unwrap()
     }

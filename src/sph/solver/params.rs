@@ -231,6 +231,9 @@ pub struct SimParams<const D: usize> {
     pub skin: f64,
     /// the float type of the force loop's pairs
     pub precision: Precision,
+    /// mDBC ghost node of every particle by creation id (`None`: a DBC wall particle, or not
+    /// a wall particle); empty: every wall particle is DBC (see `solver::mdbc`)
+    pub ghosts: Vec<Option<SVector<f64, D>>>,
 }
 
 /// The float type the force loop computes its pairs in. Positions, the integration and every
