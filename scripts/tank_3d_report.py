@@ -161,7 +161,8 @@ def main():
         "line is `sloshing-opt eval designs/<design>.toml --dim D --dx DX [--precision mixed] --out "
         "results/tank-3d/<design>-<D>d-<DX>`); this report: `python3 scripts/tank_3d_report.py`. "
         "A dim marked `mixed` ran the f32 force loop (`--precision mixed`), which reproduces the "
-        "f64 peak H/L and volume drift of these designs within 0.5 % (results/bench/precision). "
+        "f64 peak H/L and volume drift of these designs within 0.5 % at 5 mm, and the integrated "
+        "sloshing within its sensitivity to a 1e-7 change of dx (results/bench/precision.md). "
         "Wall times are of this 2-core machine, measured while other work (tests, builds) shared "
         "the cores at times: upper bounds.\n"
     )

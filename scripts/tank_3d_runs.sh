@@ -4,7 +4,8 @@
 # Usage: scripts/tank_3d_runs.sh [DX ...]; then python3 scripts/tank_3d_report.py
 # DESIGNS="a b" limits the run to those designs (default: the three shipped ones).
 # PRECISION=mixed in the environment runs the 3D evaluations with `--precision mixed` (the
-# f32 force loop, about 1.4x faster in 3D; the report prints each run's precision).
+# f32 force loop, about 2x faster in 3D: results/bench/precision.md; the report prints each
+# run's precision).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bin=${SLOSHING_OPT:-target/release/sloshing-opt}
