@@ -121,8 +121,11 @@ def comparison(runs, dxs):
     if len(dxs) > 1:
         fine, coarse = dxs[0], dxs[-1]
         out.append(f"## 3D: {fine} against {coarse}\n")
-        out.append("| design | whole peak H/L | whole integral | accel. peak H/L | volume drift |")
-        out.append("|---|---|---|---|---|")
+        out.append(
+            "| design | whole peak H/L | whole integral | accel. peak H/L | volume drift | "
+            "baffle volume (m^3) |"
+        )
+        out.append("|---|---|---|---|---|---|")
         for design, label, _ in DESIGNS:
             a = runs.get((design, fine), {}).get(3)
             b = runs.get((design, coarse), {}).get(3)
@@ -135,9 +138,16 @@ def comparison(runs, dxs):
                 f"({rel(a['integrated_sloshing'], b['integrated_sloshing'])}) | "
                 f"{phase(a, 'acceleration')['peak_h_over_l']:.4f} vs "
                 f"{phase(b, 'acceleration')['peak_h_over_l']:.4f} | "
-                f"{a['max_volume_drift']:.1e} vs {b['max_volume_drift']:.1e} |"
+                f"{a['max_volume_drift']:.1e} vs {b['max_volume_drift']:.1e} | "
+                f"{a['baffle_volume_m3']:.3e} vs {b['baffle_volume_m3']:.3e} |"
             )
-        out.append("")
+        out.append(
+            "\nThe baffles are built on each dx's lattice (thickness, height and holes in whole "
+            "particle rows), so the realised baffle volume differs between the two dx (last "
+            "column): part of each change is the geometry's, not the resolution's. The "
+            "integrated sloshing also carries the free phase, which moves by about 1 % under a "
+            "1e-7 change of dx (results/bench/precision.md).\n"
+        )
     return out
 
 
