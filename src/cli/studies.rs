@@ -150,9 +150,9 @@ pub(super) fn bench_cmd(args: &BenchArgs) -> i32 {
                 if !args.json {
                     let ph = &r.phases_per_step;
                     println!(
-                        "{:<18} {}D {:>9} particles ({:>8} fluid), {:>6.1} neighbours, {:>10.0} particle-steps/s, {:>6.1} M interactions/s, {:>5.0} B/particle, {} threads; per step {:.2} ms = search {:.2} + density {:.2} + forces {:.2} + integration {:.2} ms",
+                        "{:<18} {}D {:>9} particles ({:>8} fluid), {:>6.1} neighbours, {:>10.0} particle-steps/s, {:>6.1} M interactions/s, {:>5.0} B/particle, {} threads; per step {:.2} ms = search {:.2} + density {:.2} + forces {:.2} + integration {:.2} ms; a list rebuild {:.2} ms",
                         r.case, r.dim, r.particles, r.fluid_particles, r.neighbours_mean, r.particle_steps_per_second, r.interactions_per_second / 1e6, r.bytes_per_particle, r.threads,
-                        1e3 * r.seconds_per_step, 1e3 * ph.neighbour_search, 1e3 * ph.density, 1e3 * ph.forces, 1e3 * ph.integration
+                        1e3 * r.seconds_per_step, 1e3 * ph.neighbour_search, 1e3 * ph.density, 1e3 * ph.forces, 1e3 * ph.integration, 1e3 * r.rebuild_seconds
                     );
                 }
                 out.push(r);

@@ -94,7 +94,7 @@ impl<const D: usize> CellGrid<D> {
 
     #[inline(always)]
     fn cell_coord(&self, x: &SVector<f64, D>, axis: usize) -> i64 {
-        ((x[axis] - self.origin[axis]) * self.inv_cell).floor() as i64
+        floor_i64((x[axis] - self.origin[axis]) * self.inv_cell)
     }
 
     /// Make the next builds choose as slab axis the one along which `extent` (m) is largest,
@@ -260,7 +260,7 @@ impl<const D: usize> CellGrid<D> {
         radius: f64,
         f: impl Fn(usize) -> bool,
     ) -> bool {
-        let reach = ((radius + self.slack) * self.inv_cell).ceil() as i64;
+        let reach = ceil_i64((radius + self.slack) * self.inv_cell);
         let mut lo = [0usize; D];
         let mut hi = [0usize; D];
         for a in 0..D {
@@ -323,6 +323,20 @@ impl<const D: usize> CellGrid<D> {
         self.rows(pos, &pos[i], radius, Some(i), f)
     }
 
+    /// The candidates of [`CellGrid::for_each_forward_neighbor`] as contiguous ranges of sorted
+    /// indices, `g(start, end)`, in the order that visits them: every j > i closer than
+    /// `radius` lies in one of them (the caller tests the distance).
+    #[inline(always)]
+    pub fn for_each_forward_range<G: FnMut(usize, usize)>(
+        &self,
+        pos: &[SVector<f64, D>],
+        i: usize,
+        radius: f64,
+        g: G,
+    ) {
+        self.row_ranges(&pos[i], radius, Some(i), g)
+    }
+
     #[inline(always)]
     fn rows<F: FnMut(usize, SVector<f64, D>, f64)>(
         &self,
@@ -332,11 +346,33 @@ impl<const D: usize> CellGrid<D> {
         after: Option<usize>,
         mut f: F,
     ) {
-        debug_assert!(after.is_none() || self.slack == 0.0);
         let r2max = radius * radius;
+        self.row_ranges(x, radius, after, |start, end| {
+            for (j, pj) in pos[start..end].iter().enumerate() {
+                let d = x - pj;
+                let r2 = d.norm_squared();
+                if r2 < r2max {
+                    f(start + j, d, r2);
+                }
+            }
+        })
+    }
+
+    /// The rows of cells within `radius` of `x` (the part of each row within the sphere's
+    /// chord), as ranges `g(start, end)` of sorted indices; with `after = Some(i)` only the
+    /// rows at or after i's own row, and in i's row only the indices after i.
+    #[inline(always)]
+    fn row_ranges<G: FnMut(usize, usize)>(
+        &self,
+        x: &SVector<f64, D>,
+        radius: f64,
+        after: Option<usize>,
+        mut g: G,
+    ) {
+        debug_assert!(after.is_none() || self.slack == 0.0);
         // the cells that can hold a particle within `radius` now
         let reach_r = radius + self.slack;
-        let reach = (reach_r * self.inv_cell).ceil() as i64;
+        let reach = ceil_i64(reach_r * self.inv_cell);
         let mut lo = [0usize; D];
         let mut hi = [0usize; D];
         for a in 0..D {
@@ -386,8 +422,8 @@ impl<const D: usize> CellGrid<D> {
             }
             if !skip_row && d2 < reach_r * reach_r {
                 let rx = (reach_r * reach_r - d2).sqrt() * (1.0 + 1e-12);
-                let x0 = ((x[ra] - rx - self.origin[ra]) * self.inv_cell).floor() as i64;
-                let x1 = ((x[ra] + rx - self.origin[ra]) * self.inv_cell).floor() as i64;
+                let x0 = floor_i64((x[ra] - rx - self.origin[ra]) * self.inv_cell);
+                let x1 = floor_i64((x[ra] + rx - self.origin[ra]) * self.inv_cell);
                 let x0 = x0.max(lo[ra] as i64) as usize;
                 let x1 = x1.min(hi[ra] as i64);
                 if x1 >= x0 as i64 {
@@ -399,13 +435,7 @@ impl<const D: usize> CellGrid<D> {
                         }
                     }
                     if start < end {
-                        for (j, pj) in pos[start..end].iter().enumerate() {
-                            let d = x - pj;
-                            let r2 = d.norm_squared();
-                            if r2 < r2max {
-                                f(start + j, d, r2);
-                            }
-                        }
+                        g(start, end);
                     }
                 }
             }
@@ -425,6 +455,23 @@ impl<const D: usize> CellGrid<D> {
             }
         }
     }
+}
+
+/// `v.floor() as i64` without a call: the portable x86-64 build has no rounding instruction
+/// (SSE4.1), so `floor` is a libm call, 3 % of a step's time in the cell queries (perf, 3D
+/// tank). Truncation towards zero, one down for a negative non-integer; the same value as
+/// `v.floor() as i64` for every f64, NaN and the infinities included (saturating).
+#[inline(always)]
+pub fn floor_i64(v: f64) -> i64 {
+    let t = v as i64;
+    t.saturating_sub((v < t as f64) as i64)
+}
+
+/// `v.ceil() as i64` without a call (see [`floor_i64`]).
+#[inline(always)]
+pub fn ceil_i64(v: f64) -> i64 {
+    let t = v as i64;
+    t.saturating_add((v > t as f64) as i64)
 }
 
 /// Reference O(N^2) search for tests: all pairs (i, j), i < j, with |x_i - x_j| < radius.
@@ -447,6 +494,44 @@ pub fn brute_force_pairs<const D: usize>(
 mod tests {
     use super::*;
     use rand::{Rng, SeedableRng};
+
+    #[test]
+    fn floor_and_ceil_without_libm_equal_the_std_ones() {
+        let mut rng = rand::rngs::StdRng::seed_from_u64(7);
+        let mut vals = vec![
+            0.0,
+            -0.0,
+            0.5,
+            -0.5,
+            1.0,
+            -1.0,
+            2.999_999_999,
+            -2.000_000_001,
+            1e18,
+            -1e18,
+            9.3e18,
+            -9.3e18,
+            1e300,
+            -1e300,
+            f64::MAX,
+            f64::MIN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+            f64::EPSILON,
+            -f64::EPSILON,
+            4503599627370495.5,
+            -4503599627370495.5,
+        ];
+        for _ in 0..100_000 {
+            let e: i32 = rng.random_range(-20..70);
+            vals.push(rng.random_range(-1.0..1.0) * 2f64.powi(e));
+        }
+        for v in vals {
+            assert_eq!(floor_i64(v), v.floor() as i64, "floor of {v:e}");
+            assert_eq!(ceil_i64(v), v.ceil() as i64, "ceil of {v:e}");
+        }
+    }
 
     /// A grid built over `pos` and the positions in its sorted order.
     fn sorted_grid<const D: usize>(

@@ -28,6 +28,7 @@ pub struct SlabList {
     /// forward partners (sorted indices)
     pub partners: Vec<u32>,
     /// `image_start[k]..image_start[k + 1]` are the entries of `images` of particle `first + k`
+    /// (empty when the run has no symmetry plane)
     pub image_start: Vec<u32>,
     /// partners across a symmetry plane: (sorted index, plane index)
     pub images: Vec<(u32, u8)>,
@@ -48,11 +49,12 @@ impl SlabList {
     #[inline(always)]
     pub fn particle(&self, k: usize) -> (usize, &[u32], &[(u32, u8)]) {
         let (p0, p1) = (self.start[k] as usize, self.start[k + 1] as usize);
-        let (m0, m1) = (
-            self.image_start[k] as usize,
-            self.image_start[k + 1] as usize,
-        );
-        (self.first + k, &self.partners[p0..p1], &self.images[m0..m1])
+        let images: &[(u32, u8)] = if self.image_start.is_empty() {
+            &[]
+        } else {
+            &self.images[self.image_start[k] as usize..self.image_start[k + 1] as usize]
+        };
+        (self.first + k, &self.partners[p0..p1], images)
     }
 }
 
@@ -83,6 +85,7 @@ impl PairLists {
         radius: f64,
     ) {
         let n_slabs = grid.slab_count(radius);
+        let r2max = radius * radius;
         self.radius = radius;
         self.slabs.resize_with(n_slabs, SlabList::default);
         self.slabs.par_iter_mut().enumerate().for_each(|(s, list)| {
@@ -93,19 +96,33 @@ impl PairLists {
             list.partners.clear();
             list.image_start.clear();
             list.images.clear();
+            list.start.reserve_exact(hi - lo + 1);
+            if planes > 0 {
+                list.image_start.reserve_exact(hi - lo + 1);
+            }
             for i in lo..hi {
                 list.start.push(list.partners.len() as u32);
-                list.image_start.push(list.images.len() as u32);
+                if planes > 0 {
+                    list.image_start.push(list.images.len() as u32);
+                }
+                grow_gently(&mut list.partners);
                 let fluid_i = kind[i] == Kind::Fluid;
                 let xi = pos[i];
                 if !fluid_i && !grid.any_cell_near(&xi, radius, |c| cell_has_fluid[c]) {
                     // no liquid within reach: a boundary particle has no pair to list
                     continue;
                 }
-                grid.for_each_forward_neighbor(pos, i, radius, |j, _, _| {
-                    if fluid_i || kind[j] == Kind::Fluid {
-                        list.partners.push(j as u32);
-                    }
+                grid.for_each_forward_range(pos, i, radius, |start, end| {
+                    push_near(
+                        &mut list.partners,
+                        pos,
+                        kind,
+                        &xi,
+                        fluid_i,
+                        r2max,
+                        start,
+                        end,
+                    )
                 });
                 for k in 0..planes {
                     let Some(xm) = mirror(k, &xi) else {
@@ -119,7 +136,13 @@ impl PairLists {
                 }
             }
             list.start.push(list.partners.len() as u32);
-            list.image_start.push(list.images.len() as u32);
+            if planes > 0 {
+                list.image_start.push(list.images.len() as u32);
+            }
+            trim(&mut list.start);
+            trim(&mut list.image_start);
+            trim(&mut list.partners);
+            trim(&mut list.images);
         });
     }
 
@@ -146,5 +169,67 @@ impl PairLists {
             })
             .sum::<usize>()
             + self.slabs.capacity() * std::mem::size_of::<SlabList>()
+    }
+}
+
+/// Append to `out` the candidates j in `start..end` closer to `xi` than sqrt(r2max) (and, for
+/// a boundary particle i, only the fluid ones), in increasing j. The tests of up to 64
+/// candidates go into a bit mask without a branch, then its set bits are pushed: a kept
+/// candidate is one in five or six, so a branch per candidate mispredicts often (perf, 3D
+/// tank).
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn push_near<const D: usize>(
+    out: &mut Vec<u32>,
+    pos: &[SVector<f64, D>],
+    kind: &[Kind],
+    xi: &SVector<f64, D>,
+    fluid_i: bool,
+    r2max: f64,
+    start: usize,
+    end: usize,
+) {
+    let mut j0 = start;
+    while j0 < end {
+        let j1 = (j0 + 64).min(end);
+        let mut mask = 0u64;
+        if fluid_i {
+            for (b, xj) in pos[j0..j1].iter().enumerate() {
+                mask |= (((xi - xj).norm_squared() < r2max) as u64) << b;
+            }
+        } else {
+            for (b, (xj, kj)) in pos[j0..j1].iter().zip(&kind[j0..j1]).enumerate() {
+                let keep = ((xi - xj).norm_squared() < r2max) & (*kj == Kind::Fluid);
+                mask |= (keep as u64) << b;
+            }
+        }
+        while mask != 0 {
+            out.push((j0 + mask.trailing_zeros() as usize) as u32);
+            mask &= mask - 1;
+        }
+        j0 = j1;
+    }
+}
+
+/// Room kept free before a particle's partners are listed: more than any particle lists in the
+/// shipped cases (about 110 forward partners at h = 1.73 dx in 3D); a particle with more still
+/// gets them all (`push` grows the list as usual), only with more slack.
+const ROOM: usize = 512;
+
+/// Make room for one more particle's partners, growing by an eighth instead of doubling: the
+/// lists are most of the memory of a run (4 bytes per partner) and `push`'s doubling left them
+/// up to half empty (21.5 entries of capacity per particle for 14.8 listed on the 3D tank).
+fn grow_gently<T>(v: &mut Vec<T>) {
+    if v.capacity() - v.len() < ROOM {
+        v.reserve_exact(v.len() / 8 + ROOM);
+    }
+}
+
+/// After a build: give back capacity beyond a quarter more than the lists hold (a slab the
+/// liquid has left), keeping a sixteenth of room so that the next builds rarely reallocate.
+fn trim<T>(v: &mut Vec<T>) {
+    let keep = v.len() + v.len() / 16 + ROOM;
+    if v.capacity() > keep + v.len() / 4 {
+        v.shrink_to(keep);
     }
 }

@@ -76,6 +76,18 @@ impl<const D: usize> Particles<D> {
         self.kind.push(kind);
         self.group.push(group);
     }
+    /// Give back the capacity that growing by `push` left beyond the particles (up to half of
+    /// each array; the cell sort swaps these arrays with scratch buffers of exactly the
+    /// particle count, so without this the slack would wander between them).
+    pub fn shrink_to_fit(&mut self) {
+        self.pos.shrink_to_fit();
+        self.vel.shrink_to_fit();
+        self.rho.shrink_to_fit();
+        self.mass.shrink_to_fit();
+        self.kind.shrink_to_fit();
+        self.group.shrink_to_fit();
+        self.id.shrink_to_fit();
+    }
     /// Number of particles of a kind.
     pub fn count(&self, kind: Kind) -> usize {
         self.kind.iter().filter(|&&k| k == kind).count()

@@ -51,6 +51,10 @@ pub struct BenchResult {
     pub seconds_per_step: f64,
     /// seconds per step by phase
     pub phases_per_step: StepTimings,
+    /// seconds of one re-sort with its rebuild of the grid and the pair lists (what a run pays
+    /// every time a particle may have moved half the skin; the timed steps above reuse the
+    /// lists), the mean of `steps / 4` (at least 3) rebuilds on the state after the timed steps
+    pub rebuild_seconds: f64,
 }
 
 const TANK: &str = include_str!("../../designs/rajagounder-no-baffle.toml");
@@ -135,6 +139,12 @@ fn run<const D: usize>(
         sim.step().map_err(|e| e.to_string())?;
     }
     let el = t0.elapsed().as_secs_f64();
+    let rebuilds = (steps / 4).max(3);
+    let t1 = Instant::now();
+    for _ in 0..rebuilds {
+        sim.sort().map_err(|e| e.to_string())?;
+    }
+    let rebuild_seconds = t1.elapsed().as_secs_f64() / rebuilds as f64;
     let nb = sim.mean_neighbours();
     let k = steps as f64;
     let tm = sim.timings;
@@ -156,6 +166,7 @@ fn run<const D: usize>(
             forces: tm.forces / k,
             integration: tm.integration / k,
         },
+        rebuild_seconds,
     })
 }
 

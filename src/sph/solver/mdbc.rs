@@ -77,6 +77,10 @@ fn solve<const D: usize>(a: &[[f64; 4]; 4], b: &[f64; 4]) -> Option<[f64; 4]> {
     }
 }
 
+/// One chunk's share of the ghost lists while they are built: wall indices, ghost nodes,
+/// fluid count per wall, and the fluid indices.
+type GhostChunk<const D: usize> = (Vec<u32>, Vec<SVector<f64, D>>, Vec<u32>, Vec<u32>);
+
 impl<const D: usize> Simulation<D> {
     /// List, for every wall particle with a ghost node and liquid within the pair lists'
     /// radius (support + skin) of itself, the fluid particles within that radius of its ghost
@@ -91,7 +95,7 @@ impl<const D: usize> Simulation<D> {
         let grid = &self.grid;
         let n = p.len();
         // per chunk of particles: (walls, nodes, counts, fluid), joined in order
-        let chunks: Vec<(Vec<u32>, Vec<SVector<f64, D>>, Vec<u32>, Vec<u32>)> = (0..n)
+        let chunks: Vec<GhostChunk<D>> = (0..n)
             .into_par_iter()
             .with_min_len(1024)
             .fold(

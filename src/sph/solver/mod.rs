@@ -124,7 +124,8 @@ pub struct Simulation<const D: usize> {
 
 impl<const D: usize> Simulation<D> {
     /// Set up a simulation and evaluate the forces at t = 0.
-    pub fn new(params: SimParams<D>, particles: Particles<D>) -> Result<Self, Instability> {
+    pub fn new(params: SimParams<D>, mut particles: Particles<D>) -> Result<Self, Instability> {
+        particles.shrink_to_fit();
         let kernel = Kernel::<D>::new(params.kernel, params.h);
         let n = particles.len();
         let has_repulsive = particles.kind.contains(&Kind::Repulsive);
