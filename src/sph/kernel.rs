@@ -246,6 +246,14 @@ impl<const D: usize> Kernel<D> {
         (self.amp * f, self.amp * df * self.inv_scale)
     }
 
+    /// W(r) and dW/dr for r < support with the kernel kind fixed at compile time by `S` (see
+    /// [`Kernel::dw_dr_over_r_as`]); the same values as [`Kernel::w_and_dw_dr`].
+    #[inline(always)]
+    pub fn w_and_dw_dr_as<S: Shape>(&self, r: f64) -> (f64, f64) {
+        let (f, df, _) = profile(S::KIND, r * self.inv_scale);
+        (self.amp * f, self.amp * df * self.inv_scale)
+    }
+
     /// d^2W/dr^2 (1/m^(D+2)).
     #[inline(always)]
     pub fn d2w_dr2(&self, r: f64) -> f64 {

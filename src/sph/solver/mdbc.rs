@@ -24,9 +24,11 @@
 
 use super::pair::Packer;
 use super::Simulation;
+use crate::sph::kernel::Shape;
 use crate::sph::particles::Kind;
 use nalgebra::{Matrix3, Matrix4, SVector, Vector3, Vector4};
 use rayon::prelude::*;
+use wide::f64x4;
 
 /// |det| of the scaled (D+1) x (D+1) system below which the Shepard value is taken.
 const DETERMINANT_LIMIT: f64 = 1e-3;
@@ -165,6 +167,21 @@ impl<const D: usize> Simulation<D> {
     /// Set the predicted density (and p/rho^2, 1/rho and the packed f32 copy) of every wet
     /// wall particle to the liquid's at its ghost node (the module's formulas).
     pub(super) fn mdbc(&mut self) {
+        use crate::sph::kernel::{shape, KernelKind};
+        // one compiled pass per kernel, as the force loop
+        match self.kernel.kind() {
+            KernelKind::CubicSpline => self.ghost_densities::<shape::Cubic>(),
+            KernelKind::WendlandC2 => self.ghost_densities::<shape::Wendland>(),
+            KernelKind::Poly6 => self.ghost_densities::<shape::Poly6>(),
+            KernelKind::Spiky => self.ghost_densities::<shape::Spiky>(),
+            KernelKind::Lucy => self.ghost_densities::<shape::Lucy>(),
+            KernelKind::Gaussian => self.ghost_densities::<shape::Gaussian>(),
+        }
+        self.store_ghost_densities();
+    }
+
+    /// The liquid's density extrapolated to every wet wall particle (into `ghost_lists.rho`).
+    fn ghost_densities<S: Shape>(&mut self) {
         let eos = self.params.eos;
         let support2 = self.kernel.support().powi(2);
         let h = self.kernel.h();
@@ -180,9 +197,11 @@ impl<const D: usize> Simulation<D> {
             .for_each(|(k, out)| {
                 let xg = node[k];
                 let xb = p.pos[wall[k] as usize];
-                // rows: the weights W and h grad_g W; columns: 1 and (x_j - x_g)/h
-                let mut a = [[0.0f64; 4]; 4];
-                let mut b = [0.0f64; 4];
+                // rows: the weights W and h grad_g W; columns: 1 and (x_j - x_g)/h. Each row
+                // is one four-lane vector (the same products and sums as element by element,
+                // without the 20 accumulators spilling out of the registers)
+                let mut rows = [f64x4::ZERO; 4];
+                let mut rhs = f64x4::ZERO;
                 for &j in &fluid[start[k] as usize..start[k + 1] as usize] {
                     let j = j as usize;
                     let d = p.pos[j] - xg;
@@ -192,22 +211,23 @@ impl<const D: usize> Simulation<D> {
                     }
                     let r = r2.sqrt();
                     let vol = p.mass[j] * inv_rho[j];
-                    let (w, dw_dr) = kernel.w_and_dw_dr(r);
+                    let (w, dw_dr) = kernel.w_and_dw_dr_as::<S>(r);
                     let gw = -dw_dr * h / r;
                     let mut f = [0.0; 4];
-                    let mut s = [1.0; 4];
+                    let mut s = [1.0, 0.0, 0.0, 0.0];
                     f[0] = vol * w;
                     for c in 0..D {
                         f[c + 1] = vol * gw * d[c];
                         s[c + 1] = d[c] * inv_h;
                     }
-                    for row in 0..=D {
-                        for col in 0..=D {
-                            a[row][col] += f[row] * s[col];
-                        }
-                        b[row] += f[row] * rho_pred[j];
+                    let s = f64x4::from(s);
+                    for (row, fr) in rows.iter_mut().zip(f) {
+                        *row += f64x4::splat(fr) * s;
                     }
+                    rhs += f64x4::from(f) * f64x4::splat(rho_pred[j]);
                 }
+                let a = rows.map(|r| r.to_array());
+                let b = rhs.to_array();
                 *out = if a[0][0] <= 0.0 {
                     eos.rho0
                 } else {
@@ -222,6 +242,12 @@ impl<const D: usize> Simulation<D> {
                     first.unwrap_or(shepard).max(eos.rho0)
                 };
             });
+    }
+
+    /// The extrapolated densities into the wall particles' predicted state (and p/rho^2,
+    /// 1/rho, the packed f32 copy).
+    fn store_ghost_densities(&mut self) {
+        let eos = self.params.eos;
         let mixed = self.mixed();
         let packer = Packer::new(&self.grid, eos.rho0);
         let p = &mut self.particles;
