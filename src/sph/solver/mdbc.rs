@@ -28,7 +28,6 @@ use crate::sph::kernel::Shape;
 use crate::sph::particles::Kind;
 use nalgebra::{Matrix3, Matrix4, SVector, Vector3, Vector4};
 use rayon::prelude::*;
-use wide::f64x4;
 
 /// |det| of the scaled (D+1) x (D+1) system below which the Shepard value is taken.
 const DETERMINANT_LIMIT: f64 = 1e-3;
@@ -197,11 +196,9 @@ impl<const D: usize> Simulation<D> {
             .for_each(|(k, out)| {
                 let xg = node[k];
                 let xb = p.pos[wall[k] as usize];
-                // rows: the weights W and h grad_g W; columns: 1 and (x_j - x_g)/h. Each row
-                // is one four-lane vector (the same products and sums as element by element,
-                // without the 20 accumulators spilling out of the registers)
-                let mut rows = [f64x4::ZERO; 4];
-                let mut rhs = f64x4::ZERO;
+                // rows: the weights W and h grad_g W; columns: 1 and (x_j - x_g)/h
+                let mut a = [[0.0f64; 4]; 4];
+                let mut b = [0.0f64; 4];
                 for &j in &fluid[start[k] as usize..start[k + 1] as usize] {
                     let j = j as usize;
                     let d = p.pos[j] - xg;
@@ -220,14 +217,16 @@ impl<const D: usize> Simulation<D> {
                         f[c + 1] = vol * gw * d[c];
                         s[c + 1] = d[c] * inv_h;
                     }
-                    let s = f64x4::from(s);
-                    for (row, fr) in rows.iter_mut().zip(f) {
-                        *row += f64x4::splat(fr) * s;
+                    // all four rows and columns whatever D (the unused ones add zeros): fixed
+                    // trip counts let the compiler keep the sums in vector registers
+                    let rho_j = rho_pred[j];
+                    for row in 0..4 {
+                        for col in 0..4 {
+                            a[row][col] += f[row] * s[col];
+                        }
+                        b[row] += f[row] * rho_j;
                     }
-                    rhs += f64x4::from(f) * f64x4::splat(rho_pred[j]);
                 }
-                let a = rows.map(|r| r.to_array());
-                let b = rhs.to_array();
                 *out = if a[0][0] <= 0.0 {
                     eos.rho0
                 } else {
