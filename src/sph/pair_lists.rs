@@ -11,6 +11,11 @@
 //! and the particles are re-sorted only when the lists are rebuilt. A pair's terms are summed in
 //! the same order as the cell scan would visit it, so the results do not depend on the number of
 //! threads.
+//!
+//! A particle's candidates are contiguous runs of sorted indices (a row of cells), so its
+//! partners are stored as chunks of a first index and a 64-bit mask of which of the next 64
+//! indices are partners: about 12 bytes per row of candidates instead of 4 bytes per partner
+//! (a fluid particle in 3D lists about 38 partners from about 5 rows).
 
 use crate::sph::neighbours::CellGrid;
 use crate::sph::particles::Kind;
@@ -22,11 +27,15 @@ use rayon::prelude::*;
 pub struct SlabList {
     /// first sorted index of the slab
     pub first: usize,
-    /// `start[k]..start[k + 1]` are the entries of `partners` of particle `first + k`
-    /// (one more entry than the slab has particles)
+    /// `start[k]..start[k + 1]` are the chunks (entries of `base` and `mask`) of particle
+    /// `first + k` (one more entry than the slab has particles)
     pub start: Vec<u32>,
-    /// forward partners (sorted indices)
-    pub partners: Vec<u32>,
+    /// forward partners in chunks of up to 64 consecutive sorted indices: chunk c holds
+    /// `base[c] + b` for every bit b set in `mask[c]` (a row of cells is one run of candidates,
+    /// of which about one in six is a partner: 12 bytes a chunk instead of 4 a partner)
+    pub base: Vec<u32>,
+    /// see `base`
+    pub mask: Vec<u64>,
     /// `image_start[k]..image_start[k + 1]` are the entries of `images` of particle `first + k`
     /// (empty when the run has no symmetry plane)
     pub image_start: Vec<u32>,
@@ -47,14 +56,45 @@ impl SlabList {
 
     /// Particle k of the slab: its sorted index, forward partners and symmetry images.
     #[inline(always)]
-    pub fn particle(&self, k: usize) -> (usize, &[u32], &[(u32, u8)]) {
+    pub fn particle(&self, k: usize) -> (usize, Partners<'_>, &[(u32, u8)]) {
         let (p0, p1) = (self.start[k] as usize, self.start[k + 1] as usize);
         let images: &[(u32, u8)] = if self.image_start.is_empty() {
             &[]
         } else {
             &self.images[self.image_start[k] as usize..self.image_start[k + 1] as usize]
         };
-        (self.first + k, &self.partners[p0..p1], images)
+        let partners = Partners {
+            base: &self.base[p0..p1],
+            mask: &self.mask[p0..p1],
+        };
+        (self.first + k, partners, images)
+    }
+}
+
+/// The forward partners of one particle, in increasing sorted index (chunks of a base index
+/// and a 64-bit mask, see [`SlabList::base`]).
+#[derive(Clone, Copy, Debug)]
+pub struct Partners<'a> {
+    base: &'a [u32],
+    mask: &'a [u64],
+}
+
+impl<'a> Partners<'a> {
+    /// Whether the particle has no partner.
+    #[inline(always)]
+    pub fn is_empty(&self) -> bool {
+        self.base.is_empty()
+    }
+
+    /// The chunks: (first index, mask of the partners among the 64 from it).
+    #[inline(always)]
+    pub fn chunks(&self) -> impl Iterator<Item = (u32, u64)> + 'a {
+        self.base.iter().copied().zip(self.mask.iter().copied())
+    }
+
+    /// Number of partners.
+    pub fn len(&self) -> usize {
+        self.mask.iter().map(|m| m.count_ones() as usize).sum()
     }
 }
 
@@ -93,7 +133,8 @@ impl PairLists {
             let hi = grid.slab_start(s + 1, radius);
             list.first = lo;
             list.start.clear();
-            list.partners.clear();
+            list.base.clear();
+            list.mask.clear();
             list.image_start.clear();
             list.images.clear();
             list.start.reserve_exact(hi - lo + 1);
@@ -101,11 +142,12 @@ impl PairLists {
                 list.image_start.reserve_exact(hi - lo + 1);
             }
             for i in lo..hi {
-                list.start.push(list.partners.len() as u32);
+                list.start.push(list.base.len() as u32);
                 if planes > 0 {
                     list.image_start.push(list.images.len() as u32);
                 }
-                grow_gently(&mut list.partners);
+                grow_gently(&mut list.base);
+                grow_gently(&mut list.mask);
                 let fluid_i = kind[i] == Kind::Fluid;
                 let xi = pos[i];
                 if !fluid_i && !grid.any_cell_near(&xi, radius, |c| cell_has_fluid[c]) {
@@ -113,16 +155,7 @@ impl PairLists {
                     continue;
                 }
                 grid.for_each_forward_range(pos, i, radius, |start, end| {
-                    push_near(
-                        &mut list.partners,
-                        pos,
-                        kind,
-                        &xi,
-                        fluid_i,
-                        r2max,
-                        start,
-                        end,
-                    )
+                    push_near(list, pos, kind, &xi, fluid_i, r2max, start, end)
                 });
                 for k in 0..planes {
                     let Some(xm) = mirror(k, &xi) else {
@@ -135,13 +168,14 @@ impl PairLists {
                     });
                 }
             }
-            list.start.push(list.partners.len() as u32);
+            list.start.push(list.base.len() as u32);
             if planes > 0 {
                 list.image_start.push(list.images.len() as u32);
             }
             trim(&mut list.start);
             trim(&mut list.image_start);
-            trim(&mut list.partners);
+            trim(&mut list.base);
+            trim(&mut list.mask);
             trim(&mut list.images);
         });
     }
@@ -150,7 +184,13 @@ impl PairLists {
     pub fn len(&self) -> usize {
         self.slabs
             .iter()
-            .map(|s| s.partners.len() + s.images.len())
+            .map(|s| {
+                s.mask
+                    .iter()
+                    .map(|m| m.count_ones() as usize)
+                    .sum::<usize>()
+                    + s.images.len()
+            })
             .sum()
     }
 
@@ -164,23 +204,22 @@ impl PairLists {
         self.slabs
             .iter()
             .map(|s| {
-                4 * (s.start.capacity() + s.partners.capacity() + s.image_start.capacity())
-                    + 8 * s.images.capacity()
+                4 * (s.start.capacity() + s.base.capacity() + s.image_start.capacity())
+                    + 8 * (s.mask.capacity() + s.images.capacity())
             })
             .sum::<usize>()
             + self.slabs.capacity() * std::mem::size_of::<SlabList>()
     }
 }
 
-/// Append to `out` the candidates j in `start..end` closer to `xi` than sqrt(r2max) (and, for
-/// a boundary particle i, only the fluid ones), in increasing j. The tests of up to 64
-/// candidates go into a bit mask without a branch, then its set bits are pushed: a kept
-/// candidate is one in five or six, so a branch per candidate mispredicts often (perf, 3D
-/// tank).
+/// Append to `list` the candidates j in `start..end` closer to `xi` than sqrt(r2max) (and, for
+/// a boundary particle i, only the fluid ones), in chunks of 64: the tests go into the chunk's
+/// bit mask without a branch (a kept candidate is one in five or six, so a branch per
+/// candidate mispredicts often; perf, 3D tank), and a chunk with no partner is not stored.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn push_near<const D: usize>(
-    out: &mut Vec<u32>,
+    list: &mut SlabList,
     pos: &[SVector<f64, D>],
     kind: &[Kind],
     xi: &SVector<f64, D>,
@@ -203,22 +242,22 @@ fn push_near<const D: usize>(
                 mask |= (keep as u64) << b;
             }
         }
-        while mask != 0 {
-            out.push((j0 + mask.trailing_zeros() as usize) as u32);
-            mask &= mask - 1;
+        if mask != 0 {
+            list.base.push(j0 as u32);
+            list.mask.push(mask);
         }
         j0 = j1;
     }
 }
 
-/// Room kept free before a particle's partners are listed: more than any particle lists in the
-/// shipped cases (about 110 forward partners at h = 1.73 dx in 3D); a particle with more still
-/// gets them all (`push` grows the list as usual), only with more slack.
-const ROOM: usize = 512;
+/// Room (chunks) kept free before a particle's partners are listed: more than any particle
+/// needs in the shipped cases (about 5 rows of candidates, 3 chunks a row at h = 1.73 dx in
+/// 3D); a particle with more still gets them all (`push` grows the list as usual).
+const ROOM: usize = 64;
 
 /// Make room for one more particle's partners, growing by an eighth instead of doubling: the
-/// lists are most of the memory of a run (4 bytes per partner) and `push`'s doubling left them
-/// up to half empty (21.5 entries of capacity per particle for 14.8 listed on the 3D tank).
+/// lists are a large part of the memory of a run and `push`'s doubling left them up to half
+/// empty (21.5 entries of capacity per particle for 14.8 listed on the 3D tank).
 fn grow_gently<T>(v: &mut Vec<T>) {
     if v.capacity() - v.len() < ROOM {
         v.reserve_exact(v.len() / 8 + ROOM);

@@ -124,33 +124,36 @@ impl<S: Shape, const D: usize> SlabLoop for F64Loop<'_, '_, S, D> {
             let me = pairs.particle(i, pairs.vel[i]);
             let mut a = SVector::<f64, D>::zeros();
             let mut d = 0.0;
-            for &j in partners {
-                let j = j as usize;
-                let rij = xi - self.pos[j];
-                let r2 = rij.norm_squared();
-                if r2 >= support2 {
-                    continue;
-                }
-                let other = pairs.particle(j, pairs.vel[j]);
-                if self.repulsive {
-                    if let Some(o) = pairs.pair(&me, &other, &rij, r2) {
-                        a += o.a_i;
-                        d += o.d_i;
-                        acc[j - base] += o.a_j;
-                        drho[j - base] += o.d_j;
+            for (b, mut bits) in partners.chunks() {
+                while bits != 0 {
+                    let j = (b + bits.trailing_zeros()) as usize;
+                    bits &= bits - 1;
+                    let rij = xi - self.pos[j];
+                    let r2 = rij.norm_squared();
+                    if r2 >= support2 {
+                        continue;
                     }
-                    continue;
+                    let other = pairs.particle(j, pairs.vel[j]);
+                    if self.repulsive {
+                        if let Some(o) = pairs.pair(&me, &other, &rij, r2) {
+                            a += o.a_i;
+                            d += o.d_i;
+                            acc[j - base] += o.a_j;
+                            drho[j - base] += o.d_j;
+                        }
+                        continue;
+                    }
+                    // a pair that does nothing (r = 0) adds zeros
+                    let inp = LaneIn {
+                        r: rij.into(),
+                        p: other.p,
+                    };
+                    let o = lanes::<f64, S, D>(&pairs.consts, &me.p, &inp);
+                    a += SVector::from(o.a_i);
+                    d += o.d_i;
+                    acc[j - base] += SVector::from(o.a_j);
+                    drho[j - base] += o.d_j;
                 }
-                // a pair that does nothing (r = 0) adds zeros
-                let inp = LaneIn {
-                    r: rij.into(),
-                    p: other.p,
-                };
-                let o = lanes::<f64, S, D>(&pairs.consts, &me.p, &inp);
-                a += SVector::from(o.a_i);
-                d += o.d_i;
-                acc[j - base] += SVector::from(o.a_j);
-                drho[j - base] += o.d_j;
             }
             let (a, d) = images(pairs, imgs, self.sym, self.pos, i, support2, (a, d));
             acc[i - base] += a;
@@ -260,8 +263,10 @@ impl<S: Shape, const D: usize> MixedLoop<'_, '_, S, D> {
             // buf[..m]: partners within the support not yet computed (fewer than L between
             // blocks)
             let mut m = 0;
-            for block in partners.chunks(BLOCK) {
-                for &j in block {
+            for (b, mut bits) in partners.chunks() {
+                while bits != 0 {
+                    let j = b + bits.trailing_zeros();
+                    bits &= bits - 1;
                     let xj = &self.pos32[j as usize];
                     let mut r2 = 0f32;
                     for a in 0..D {
