@@ -3,9 +3,8 @@
 //! acceleration and the free sloshing period.
 
 use nalgebra::SVector;
-use sloshing_opt::sph::equations::Tait;
 use sloshing_opt::sph::kernel::KernelKind;
-use sloshing_opt::sph::options::BoundaryMethod;
+use sloshing_opt::sph::options::{BoundaryMethod, SolverOptions};
 use sloshing_opt::sph::particles::{group, Kind, Particles};
 use sloshing_opt::sph::solver::{
     BodyForce, DensityMethod, Diffusion, Repulsion, SimParams, Simulation,
@@ -14,49 +13,26 @@ use sloshing_opt::tank::design::Design;
 use sloshing_opt::tank::eval::{run_design, RunOptions};
 use sloshing_opt::tank::generator::generate;
 
+/// The solver's defaults for a free liquid (no gravity, no walls) but c0 = 20 m/s, more
+/// artificial viscosity, Molteni-Colagrossi diffusion and a wide density band.
 fn free_params(density: DensityMethod) -> SimParams<2> {
     let dx = 0.005;
-    SimParams {
-        kernel: KernelKind::CubicSpline,
-        h: 1.2 * dx,
-        dx,
-        eos: Tait {
-            rho0: 1000.0,
-            c0: 20.0,
-            gamma: 7.0,
-        },
+    let opts = SolverOptions {
         density,
-        shepard: false,
-        delta: 0.1,
-        diffusion: Diffusion::MolteniColagrossi,
         alpha: 0.05,
-        mu: 1.0e-3,
-        no_slip: false,
-        cfl: 0.2,
-        body: BodyForce {
-            gravity: 0.0,
-            accel: 0.0,
-            duration: 0.0,
-            ramp: 0.0,
-        },
-        damping_rate: 0.0,
-        damping_until: 0.0,
-        walls: vec![],
-        bodies: vec![],
-        symmetry: vec![],
-        repulsion: Repulsion {
-            r0: dx,
-            d: 1.0,
-            p1: 12,
-            p2: 4,
-        },
-        domain: None,
         density_band: [0.5, 1.5],
-        dt_floor: 1e-9,
-        skin: 0.1,
-        precision: sloshing_opt::sph::solver::Precision::F64,
-        ghosts: Vec::new(),
-    }
+        ..SolverOptions::default()
+    };
+    let body = BodyForce {
+        gravity: 0.0,
+        accel: 0.0,
+        duration: 0.0,
+        ramp: 0.0,
+    };
+    let rep = Repulsion::monaghan(dx, 1.0);
+    let mut prm = opts.params::<2>(Diffusion::MolteniColagrossi, dx, 20.0, body, rep, None);
+    prm.dt_floor = 1e-9;
+    prm
 }
 
 /// Test 3: pairwise forces are antisymmetric, so a free blob keeps its momentum.

@@ -645,12 +645,7 @@ impl Scene {
                 duration: self.body.duration,
                 ramp: self.body.ramp,
             },
-            Repulsion {
-                r0: dx,
-                d: 5.0 * g_eff * (zmax - zmin).max(dx),
-                p1: 12,
-                p2: 4,
-            },
+            Repulsion::monaghan(dx, 5.0 * g_eff * (zmax - zmin).max(dx)),
             domain,
         )
     }

@@ -234,12 +234,7 @@ mod tests {
             duration: 0.0,
             ramp: 0.0,
         };
-        let rep = Repulsion {
-            r0: DX,
-            d: 1.0,
-            p1: 12,
-            p2: 4,
-        };
+        let rep = Repulsion::monaghan(DX, 1.0);
         let prm = SolverOptions::default().params(Diffusion::Fourtakas, DX, 10.0, body, rep, None);
         Simulation::new(prm, p).unwrap()
     }

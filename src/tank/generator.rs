@@ -686,12 +686,7 @@ fn tank_params<const D: usize>(design: &Design, realised: &Realised) -> SimParam
             duration: design.excitation.duration,
             ramp: design.excitation.ramp,
         },
-        Repulsion {
-            r0: dx,
-            d: 5.0 * (g * g + accel * accel).sqrt() * fill_height,
-            p1: 12,
-            p2: 4,
-        },
+        Repulsion::monaghan(dx, 5.0 * (g * g + accel * accel).sqrt() * fill_height),
         Some(Domain {
             lo: SVector::zeros(),
             hi,

@@ -276,12 +276,9 @@ impl<const D: usize> Simulation<D> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sph::equations::Tait;
-    use crate::sph::kernel::KernelKind;
+    use crate::sph::options::SolverOptions;
     use crate::sph::particles::{group, Particles};
-    use crate::sph::solver::{
-        BodyForce, DensityMethod, Diffusion, Precision, Repulsion, SimParams,
-    };
+    use crate::sph::solver::{BodyForce, Diffusion, Precision, Repulsion};
 
     /// Liquid on a lattice with a density falling linearly with height, rho0 (1 + k (H - z)),
     /// over a floor of three wall layers whose ghosts are their mirror images across z = 0.
@@ -316,47 +313,31 @@ mod tests {
                 }
             }
         }
-        let prm = SimParams::<D> {
-            kernel: KernelKind::CubicSpline,
-            h: 1.3 * dx,
-            dx,
-            eos: Tait {
-                rho0: 1000.0,
-                c0: 20.0,
-                gamma: 7.0,
-            },
-            density: DensityMethod::Rate,
-            shepard: false,
-            delta: 0.1,
-            diffusion: Diffusion::Fourtakas,
-            alpha: 0.01,
-            mu: 0.0,
-            no_slip: false,
-            cfl: 0.2,
-            body: BodyForce {
-                gravity: 9.81,
-                accel: 0.0,
-                duration: 0.0,
-                ramp: 0.0,
-            },
-            damping_rate: 0.0,
-            damping_until: 0.0,
-            walls: vec![],
-            bodies: vec![],
-            symmetry: vec![],
-            repulsion: Repulsion {
-                r0: dx,
-                d: 1.0,
-                p1: 12,
-                p2: 4,
-            },
-            domain: None,
+        // the solver's defaults but h = 1.3 dx, c0 = 20 m/s, no laminar viscosity, a wide
+        // density band (the layered density spans 1.0-1.016 rho0) and no dt floor to speak of
+        let opts = SolverOptions {
+            h_ratio: 1.3,
+            viscosity: 0.0,
             density_band: [0.5, 1.5],
-            dt_floor: 1e-12,
-            skin: 0.1,
-            precision,
-            ghosts,
+            precision: Some(precision),
+            ..SolverOptions::default()
         };
+        let body = BodyForce {
+            gravity: 9.81,
+            accel: 0.0,
+            duration: 0.0,
+            ramp: 0.0,
+        };
+        let mut prm = opts.params::<D>(
+            Diffusion::Fourtakas,
+            dx,
+            20.0,
+            body,
+            Repulsion::monaghan(dx, 1.0),
+            None,
+        );
+        prm.dt_floor = 1e-12;
+        prm.ghosts = ghosts;
         (Simulation::new(prm, p).unwrap(), k)
     }
 

@@ -267,8 +267,7 @@ impl<const D: usize> Simulation<D> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sph::equations::Tait;
-    use crate::sph::kernel::KernelKind;
+    use crate::sph::options::SolverOptions;
     use crate::sph::particles::group;
 
     /// A jittered 3D block of fluid above a fixed floor, with a few repulsive particles and a
@@ -330,54 +329,31 @@ mod tests {
                 }
             }
         }
-        let prm = SimParams::<3> {
-            kernel: KernelKind::CubicSpline,
-            h: 1.3 * dx,
-            dx,
-            eos: Tait {
-                rho0: 1000.0,
-                c0: 20.0,
-                gamma: 7.0,
-            },
-            density: DensityMethod::Rate,
-            shepard: false,
-            delta: 0.1,
-            diffusion: Diffusion::Fourtakas,
+        // the solver's defaults but h = 1.3 dx, c0 = 20 m/s, more artificial viscosity,
+        // no-slip walls (every term of the pair equations is on), Fourtakas diffusion, a wide
+        // density band and no dt floor to speak of
+        let opts = SolverOptions {
+            h_ratio: 1.3,
             alpha: 0.05,
-            mu: 1.0e-3,
             no_slip: true,
-            cfl: 0.2,
-            body: BodyForce {
-                gravity: 9.81,
-                accel: 2.0,
-                duration: 1.0,
-                ramp: 0.0,
-            },
-            damping_rate: 0.0,
-            damping_until: 0.0,
-            walls: vec![],
-            bodies: vec![],
-            symmetry: if symmetry {
-                vec![Plane {
-                    point: SVector::zeros(),
-                    normal: SVector::<f64, 3>::new(1.0, 0.0, 0.0),
-                }]
-            } else {
-                Vec::new()
-            },
-            repulsion: Repulsion {
-                r0: dx,
-                d: 1.0,
-                p1: 12,
-                p2: 4,
-            },
-            domain: None,
             density_band: [0.5, 1.5],
-            dt_floor: 1e-12,
-            skin: 0.1,
-            precision: Precision::F64,
-            ghosts: Vec::new(),
+            ..SolverOptions::default()
         };
+        let body = BodyForce {
+            gravity: 9.81,
+            accel: 2.0,
+            duration: 1.0,
+            ramp: 0.0,
+        };
+        let rep = Repulsion::monaghan(dx, 1.0);
+        let mut prm = opts.params::<3>(Diffusion::Fourtakas, dx, 20.0, body, rep, None);
+        prm.dt_floor = 1e-12;
+        if symmetry {
+            prm.symmetry = vec![Plane {
+                point: SVector::zeros(),
+                normal: SVector::<f64, 3>::new(1.0, 0.0, 0.0),
+            }];
+        }
         Simulation::new(prm, p).unwrap()
     }
 

@@ -102,6 +102,19 @@ pub struct Repulsion {
     pub p2: i32,
 }
 
+impl Repulsion {
+    /// Monaghan's (1994) force with his exponents p1 = 12, p2 = 4, range `r0` (m) and strength
+    /// `d` (m^2/s^2).
+    pub fn monaghan(r0: f64, d: f64) -> Self {
+        Repulsion {
+            r0,
+            d,
+            p1: 12,
+            p2: 4,
+        }
+    }
+}
+
 /// The felt body acceleration in the tank frame: gravity -g along the vertical (last) axis plus
 /// the felt lateral acceleration +a along x while the tank is accelerated in -x.
 #[derive(Clone, Copy, Debug)]
