@@ -23,12 +23,7 @@ fn free_params(density: DensityMethod) -> SimParams<2> {
         density_band: [0.5, 1.5],
         ..SolverOptions::default()
     };
-    let body = BodyForce {
-        gravity: 0.0,
-        accel: 0.0,
-        duration: 0.0,
-        ramp: 0.0,
-    };
+    let body = BodyForce::gravity_only(0.0);
     let rep = Repulsion::monaghan(dx, 1.0);
     let mut prm = opts.params::<2>(Diffusion::MolteniColagrossi, dx, 20.0, body, rep, None);
     prm.dt_floor = 1e-9;

@@ -491,6 +491,24 @@ pub mod shape {
         Lucy => Lucy, Gaussian => Gaussian);
 }
 
+/// `$recv.$method::<S>(args)` with `S` the [`shape`] of the kernel kind `$kind`: one compiled
+/// copy of the method per kernel, so the profile inlines without a branch on the kind (the
+/// force loop, the boundary forces, the mDBC ghost pass).
+macro_rules! by_shape {
+    ($kind:expr, $recv:ident . $method:ident ( $($arg:expr),* $(,)? )) => {{
+        use $crate::sph::kernel::{shape, KernelKind};
+        match $kind {
+            KernelKind::CubicSpline => $recv.$method::<shape::Cubic>($($arg),*),
+            KernelKind::WendlandC2 => $recv.$method::<shape::Wendland>($($arg),*),
+            KernelKind::Poly6 => $recv.$method::<shape::Poly6>($($arg),*),
+            KernelKind::Spiky => $recv.$method::<shape::Spiky>($($arg),*),
+            KernelKind::Lucy => $recv.$method::<shape::Lucy>($($arg),*),
+            KernelKind::Gaussian => $recv.$method::<shape::Gaussian>($($arg),*),
+        }
+    }};
+}
+pub(crate) use by_shape;
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -91,11 +91,6 @@ impl<'a> Partners<'a> {
     pub fn chunks(&self) -> impl Iterator<Item = (u32, u64)> + 'a {
         self.base.iter().copied().zip(self.mask.iter().copied())
     }
-
-    /// Number of partners.
-    pub fn len(&self) -> usize {
-        self.mask.iter().map(|m| m.count_ones() as usize).sum()
-    }
 }
 
 /// Pair lists of all slabs, with the buffers kept between builds (a rebuild allocates only
@@ -232,6 +227,7 @@ fn push_near<const D: usize>(
     while j0 < end {
         let j1 = (j0 + 64).min(end);
         let mut mask = 0u64;
+        // a fluid particle keeps every kind of partner: its loop skips the kind loads
         if fluid_i {
             for (b, xj) in pos[j0..j1].iter().enumerate() {
                 mask |= (((xi - xj).norm_squared() < r2max) as u64) << b;

@@ -228,12 +228,7 @@ mod tests {
                 p.push(x, SVector::zeros(), 1000.0, m, Kind::Fluid, group::FLUID);
             }
         }
-        let body = BodyForce {
-            gravity: 9.81,
-            accel: 0.0,
-            duration: 0.0,
-            ramp: 0.0,
-        };
+        let body = BodyForce::gravity_only(9.81);
         let rep = Repulsion::monaghan(DX, 1.0);
         let prm = SolverOptions::default().params(Diffusion::Fourtakas, DX, 10.0, body, rep, None);
         Simulation::new(prm, p).unwrap()

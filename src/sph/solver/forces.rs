@@ -4,7 +4,7 @@
 use super::pair::{Packer, PairConsts, PairTerms, Partner};
 use super::slabs::{phases, run_tasks, F64Loop, MixedLoop};
 use super::{DensityMethod, Diffusion, Plane, Precision, Simulation};
-use crate::sph::kernel::{KernelKind, Shape};
+use crate::sph::kernel::{by_shape, Shape};
 use crate::sph::neighbours::CellGrid;
 use crate::sph::particles::Kind;
 use nalgebra::SVector;
@@ -110,16 +110,8 @@ impl<const D: usize> Simulation<D> {
     /// Accelerations and density rates from the predicted state.
     /// The interaction loop on the current state (public for the benchmarks).
     pub fn compute_forces(&mut self) {
-        use crate::sph::kernel::shape;
         // one compiled loop per kernel, so the kernel profile is inlined without a branch
-        match self.kernel.kind() {
-            KernelKind::CubicSpline => self.forces_as::<shape::Cubic>(),
-            KernelKind::WendlandC2 => self.forces_as::<shape::Wendland>(),
-            KernelKind::Poly6 => self.forces_as::<shape::Poly6>(),
-            KernelKind::Spiky => self.forces_as::<shape::Spiky>(),
-            KernelKind::Lucy => self.forces_as::<shape::Lucy>(),
-            KernelKind::Gaussian => self.forces_as::<shape::Gaussian>(),
-        }
+        by_shape!(self.kernel.kind(), self.forces_as())
     }
 
     /// The force the liquid exerts on `n` groups of boundary particles (N in 3D, N/m in 2D),
@@ -132,16 +124,8 @@ impl<const D: usize> Simulation<D> {
         group_of: impl Fn(usize) -> Option<usize>,
         n: usize,
     ) -> Vec<SVector<f64, D>> {
-        use crate::sph::kernel::shape;
         let g = &group_of;
-        match self.kernel.kind() {
-            KernelKind::CubicSpline => self.boundary_forces_as::<shape::Cubic>(g, n),
-            KernelKind::WendlandC2 => self.boundary_forces_as::<shape::Wendland>(g, n),
-            KernelKind::Poly6 => self.boundary_forces_as::<shape::Poly6>(g, n),
-            KernelKind::Spiky => self.boundary_forces_as::<shape::Spiky>(g, n),
-            KernelKind::Lucy => self.boundary_forces_as::<shape::Lucy>(g, n),
-            KernelKind::Gaussian => self.boundary_forces_as::<shape::Gaussian>(g, n),
-        }
+        by_shape!(self.kernel.kind(), self.boundary_forces_as(g, n))
     }
 
     fn boundary_forces_as<S: Shape>(

@@ -24,7 +24,7 @@
 
 use super::pair::Packer;
 use super::Simulation;
-use crate::sph::kernel::Shape;
+use crate::sph::kernel::{by_shape, Shape};
 use crate::sph::particles::Kind;
 use nalgebra::{Matrix3, Matrix4, SVector, Vector3, Vector4};
 use rayon::prelude::*;
@@ -166,16 +166,8 @@ impl<const D: usize> Simulation<D> {
     /// Set the predicted density (and p/rho^2, 1/rho and the packed f32 copy) of every wet
     /// wall particle to the liquid's at its ghost node (the module's formulas).
     pub(super) fn mdbc(&mut self) {
-        use crate::sph::kernel::{shape, KernelKind};
         // one compiled pass per kernel, as the force loop
-        match self.kernel.kind() {
-            KernelKind::CubicSpline => self.ghost_densities::<shape::Cubic>(),
-            KernelKind::WendlandC2 => self.ghost_densities::<shape::Wendland>(),
-            KernelKind::Poly6 => self.ghost_densities::<shape::Poly6>(),
-            KernelKind::Spiky => self.ghost_densities::<shape::Spiky>(),
-            KernelKind::Lucy => self.ghost_densities::<shape::Lucy>(),
-            KernelKind::Gaussian => self.ghost_densities::<shape::Gaussian>(),
-        }
+        by_shape!(self.kernel.kind(), self.ghost_densities());
         self.store_ghost_densities();
     }
 
@@ -322,12 +314,7 @@ mod tests {
             precision: Some(precision),
             ..SolverOptions::default()
         };
-        let body = BodyForce {
-            gravity: 9.81,
-            accel: 0.0,
-            duration: 0.0,
-            ramp: 0.0,
-        };
+        let body = BodyForce::gravity_only(9.81);
         let mut prm = opts.params::<D>(
             Diffusion::Fourtakas,
             dx,

@@ -130,6 +130,16 @@ pub struct BodyForce {
 }
 
 impl BodyForce {
+    /// Gravity `g` (m/s^2) alone, no lateral acceleration.
+    pub fn gravity_only(g: f64) -> Self {
+        BodyForce {
+            gravity: g,
+            accel: 0.0,
+            duration: 0.0,
+            ramp: 0.0,
+        }
+    }
+
     /// Lateral acceleration felt at time t (m/s^2).
     pub fn lateral(&self, t: f64) -> f64 {
         if t < 0.0 || t >= self.duration {
