@@ -108,11 +108,19 @@ fn hydrostatic_tank_stays_at_rest() {
     // measured (Fourtakas diffusion): DBC mid-depth +0.27 %, floor -0.38 %, v_max 4.7e-4 m/s;
     // mDBC mid-depth +0.66 %, floor -0.12 %, v_max 1.7e-3 m/s (the wall particles follow the
     // liquid's density every step, and the liquid next to them settles closer to the walls)
-    hydrostatic_check(BoundaryMethod::FixedParticles, 0.005);
-    hydrostatic_check(BoundaryMethod::Mdbc, 0.01);
+    hydrostatic_check(BoundaryMethod::FixedParticles, None, 0.005);
+    hydrostatic_check(BoundaryMethod::Mdbc, None, 0.01);
+    // Antuono's renormalised term leaves a linear density field alone (measured, DBC: v_max
+    // 3.2e-4 m/s, mid-depth +0.68 %, floor -0.08 %: the Tait density of the hydrostatic
+    // column is not quite linear, and the gradient's sums stop at the free surface)
+    hydrostatic_check(
+        BoundaryMethod::FixedParticles,
+        Some(Diffusion::Antuono),
+        0.01,
+    );
 }
 
-fn hydrostatic_check(boundary: BoundaryMethod, mid_tolerance: f64) {
+fn hydrostatic_check(boundary: BoundaryMethod, diffusion: Option<Diffusion>, mid_tolerance: f64) {
     let mut d = design(
         r#"
 name = "hydrostatic"
@@ -131,6 +139,7 @@ dim = 2
 "#,
     );
     d.solver.boundary = boundary;
+    d.solver.diffusion = diffusion.or(d.solver.diffusion);
     let setup = generate::<2>(&d).unwrap();
     let depth = setup.realised.fill_height;
     let mut sim = Simulation::new(setup.params.clone(), setup.particles).unwrap();
@@ -204,7 +213,7 @@ dim = 2
     let err = (p_floor - expect).abs() / expect;
     let err_mid = (p_mid - want_mid).abs() / want_mid;
     println!(
-        "hydrostatic ({boundary:?}): v_max {vmax:.2e} m/s (limit {limit:.2e}), kernel moment m1 = {m1:.4}, mid-depth pressure {p_mid:.1} Pa vs rho0 g h0/(2 m1) = {want_mid:.1} Pa ({:+.2} %), floor pressure {p_floor:.1} Pa vs rho0 g h0/m1 = {expect:.1} Pa ({:+.2} %)",
+        "hydrostatic ({boundary:?}, {diffusion:?}): v_max {vmax:.2e} m/s (limit {limit:.2e}), kernel moment m1 = {m1:.4}, mid-depth pressure {p_mid:.1} Pa vs rho0 g h0/(2 m1) = {want_mid:.1} Pa ({:+.2} %), floor pressure {p_floor:.1} Pa vs rho0 g h0/m1 = {expect:.1} Pa ({:+.2} %)",
         100.0 * (p_mid - want_mid) / want_mid,
         100.0 * (p_floor - expect) / expect
     );

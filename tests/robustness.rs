@@ -125,6 +125,23 @@ fn resume_of_a_different_search_is_refused() {
         d,
     );
     assert!(o.status.success(), "{}", stderr(&o));
+    // the same search measured by an older binary (no `measurement` in search.json): refused
+    let sj = d.join("out").join("search.json");
+    let mut record: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&sj).unwrap()).unwrap();
+    assert_eq!(
+        record["measurement"],
+        sloshing_opt::tank::gauge::MEASUREMENT
+    );
+    record.as_object_mut().unwrap().remove("measurement");
+    std::fs::write(&sj, record.to_string()).unwrap();
+    let before = snapshot(&d.join("out"));
+    let o = run(
+        &["search", "a.toml", "--quiet", "--resume", "--out", "out"],
+        d,
+    );
+    expect(&o, 2, &["measured with measurement v3 or earlier", "--out"]);
+    assert_eq!(snapshot(&d.join("out")), before);
 }
 
 /// Item 2: Size and time guards: refused before any particle is allocated or step taken, naming

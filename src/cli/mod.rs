@@ -75,8 +75,8 @@ pub enum Command {
     /// 2D and 3D; the Rajagounder sloshing tank against its steady tilt, linear theory and the
     /// seed's numbers; the dam break over a ramp; a droplet into a pool, 2D and 3D) for the
     /// density/kernel pairs the seed compared, and the wall pressure of a dam break against
-    /// Buchner's measurement for three density diffusion terms, accuracy and wall time side by
-    /// side.
+    /// Buchner's measurement for three density diffusion terms and none, accuracy and wall
+    /// time side by side.
     Validate(ValidateArgs),
 }
 

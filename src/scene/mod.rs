@@ -484,13 +484,13 @@ mod tests {
 
     /// A column 0.2 m wide and 0.1 m deep at rest in a box of fixed boundary particles (3
     /// layers), 0.2 s: the largest displacement of a fluid particle and the median, over dx.
-    fn column_at_rest_moves(hydrostatic: bool) -> (f64, f64) {
+    fn column_at_rest_moves(hydrostatic: bool, diffusion: &str) -> (f64, f64) {
         let s = scene(&format!(
             "[[box]]\nkind = \"fluid\"\nmin = [0.0, 0.0]\nmax = [0.2, 0.1]\nhydrostatic = {hydrostatic}\n\
              [[box]]\nkind = \"fixed\"\nmin = [-0.03, -0.03]\nmax = [0.23, 0.0]\n\
              [[box]]\nkind = \"fixed\"\nmin = [-0.03, 0.0]\nmax = [0.0, 0.15]\n\
              [[box]]\nkind = \"fixed\"\nmin = [0.2, 0.0]\nmax = [0.23, 0.15]\n\
-             [solver]\ndiffusion = \"fourtakas\"\n"
+             [solver]\ndiffusion = \"{diffusion}\"\n"
         ))
         .unwrap();
         let prep = s.prepare::<2>(Path::new(".")).unwrap();
@@ -513,8 +513,8 @@ mod tests {
     /// docs/scene-format.md, "Hydrostatic start").
     #[test]
     fn scenes_start_hydrostatic_and_a_column_at_rest_stays_put() {
-        let (max_h, med_h) = column_at_rest_moves(true);
-        let (max_u, med_u) = column_at_rest_moves(false);
+        let (max_h, med_h) = column_at_rest_moves(true, "fourtakas");
+        let (max_u, med_u) = column_at_rest_moves(false, "fourtakas");
         assert!(
             max_h < 0.05 && med_h < 0.003,
             "hydrostatic start: max {max_h}, median {med_h} dx"
@@ -522,6 +522,14 @@ mod tests {
         assert!(
             max_u > 8.0 * max_h && med_u > 8.0 * med_h,
             "uniform start: max {max_u}, median {med_u} dx"
+        );
+        // Antuono's renormalised diffusion does no better (measured: max 0.036 dx, median
+        // 0.0016 dx): what moves is the free surface at the walls, not the diffusion's doing
+        let (max_a, med_a) = column_at_rest_moves(true, "antuono");
+        println!("column at rest, antuono: max {max_a} dx, median {med_a} dx");
+        assert!(
+            max_a < 0.05 && med_a < 0.003,
+            "hydrostatic start, Antuono: max {max_a}, median {med_a} dx"
         );
     }
 

@@ -33,6 +33,7 @@ pub use rows::{pareto_front, read_rows, Row, Vars};
 use crate::io::atomic::write_atomic;
 use crate::io::input::DesignError;
 use crate::tank::design::Design;
+use crate::tank::gauge::MEASUREMENT;
 use evaluator::EvalStop;
 use std::cell::RefCell;
 use std::path::{Path, PathBuf};
@@ -125,6 +126,19 @@ fn previous_rows(
             )))
         }
         Some(_) => {}
+    }
+    // rows measured by another version of the gauges would not be comparable with new ones
+    let measured = std::fs::read_to_string(&sj).ok().and_then(|t| {
+        serde_json::from_str::<serde_json::Value>(&t)
+            .ok()
+            .and_then(|v| v["measurement"].as_str().map(String::from))
+    });
+    if measured.as_deref() != Some(MEASUREMENT) {
+        return Err(input(format!(
+            "{} was measured with measurement {} and this binary measures {MEASUREMENT} (results/README.md lists what changed): its rows cannot be continued; choose another --out (nothing was changed)",
+            out.display(),
+            measured.unwrap_or_else(|| "v3 or earlier".into())
+        )));
     }
     let r = read_rows(&csv).map_err(input)?;
     if let (Some(line), false) = (r.dropped_last, quiet) {
@@ -406,7 +420,7 @@ pub fn run_search_with(
     let previous = previous_rows(out, opts.resume, &key, opts.quiet)?;
     std::fs::create_dir_all(out).map_err(|e| SearchError::Io(format!("{}: {e}", out.display())))?;
     let sj = out.join("search.json");
-    let record = serde_json::json!({ "fingerprint": key, "file": path.display().to_string(), "search": &search });
+    let record = serde_json::json!({ "fingerprint": key, "measurement": MEASUREMENT, "file": path.display().to_string(), "search": &search });
     crate::io::atomic::write_json(&sj, &record)
         .map_err(|e| SearchError::Io(format!("{}: {e}", sj.display())))?;
     let mut ev = Evaluator::new(&search, &base, out, previous, opts.quiet);

@@ -91,6 +91,23 @@ pub fn hydrostatic_density_difference<T: Real, const D: usize>(
     -dot(rho0_f_over_c0sq, rij)
 }
 
+/// The linear part of rho_j - rho_i that Antuono et al.'s renormalised delta-SPH (2010,
+/// Comput. Phys. Commun. 181, 532, eq. 15) removes from the diffusion: with the renormalised
+/// density gradients g_i, g_j, (g_i + g_j)/2 . (x_j - x_i) = -(g_i + g_j)/2 . r_ij. Taken off
+/// drho_ji of [`density_diffusion`], it turns 2 drho_ji (r_ji . grad W)/r^2 into Antuono's
+/// psi_ij . grad W = [2 (rho_j - rho_i) r_ji/r^2 - (g_i + g_j)] . grad W, since grad W is
+/// along r_ij (its gradient part then has the same 1/(r^2 + 0.01 h^2) as the rest, within
+/// 1.5 % of 1/r^2 for r >= dx at h = 1.2 dx).
+#[inline(always)]
+pub fn antuono_linear_difference<const D: usize>(
+    g_i: &[f64; D],
+    g_j: &[f64; D],
+    rij: &[f64; D],
+) -> f64 {
+    let g: [f64; D] = std::array::from_fn(|a| g_i[a] + g_j[a]);
+    -0.5 * dot(&g, rij)
+}
+
 /// a . b summed from the first component on (the order nalgebra's `dot` takes for short
 /// vectors, so that f64 results do not depend on which of the two computed them).
 #[inline(always)]

@@ -41,7 +41,8 @@ pub struct SolverOptions {
     /// delta-SPH density diffusion coefficient (rate density); default 0.1, 0 allowed
     pub delta: f64,
     /// the density diffusion term: `fourtakas` (hydrostatic part removed, the default of
-    /// designs and scenes) or `molteni-colagrossi` (see [`SolverOptions::params`])
+    /// designs and scenes), `molteni-colagrossi`, or `antuono` (renormalised delta-SPH, f64
+    /// only; see [`Diffusion`] and [`SolverOptions::params`])
     pub diffusion: Option<Diffusion>,
     /// Monaghan artificial viscosity alpha; default 0.01, 0 allowed
     pub alpha: f64,

@@ -317,6 +317,13 @@ pub(crate) fn validate_solver(s: &crate::sph::options::SolverOptions) -> Result<
     }
     finite_nonneg("solver.damping_rate", s.damping_rate)?;
     finite_nonneg("solver.damping_until", s.damping_until)?;
+    use crate::sph::solver::{Diffusion, Precision};
+    if s.diffusion == Some(Diffusion::Antuono) && s.precision == Some(Precision::Mixed) {
+        return Err(DesignError::key(
+            "solver.diffusion",
+            "\"antuono\" is computed in f64 only: use precision = \"f64\" with it, or the \"fourtakas\" or \"molteni-colagrossi\" term with precision = \"mixed\"".to_string(),
+        ));
+    }
     Ok(())
 }
 
@@ -494,5 +501,16 @@ end_time = 1.0
         let text = BASE.replace("fill = 0.25", "fill = 1.2");
         let e = Design::from_toml(&text, "x.toml").unwrap_err();
         assert_eq!(e.key, "tank.fill");
+    }
+
+    /// Antuono's diffusion needs the f64 loop (the mixed lanes do not carry the gradients).
+    #[test]
+    fn antuono_with_mixed_precision_is_refused() {
+        let ok = format!("{BASE}[solver]\ndiffusion = \"antuono\"\n");
+        assert!(Design::from_toml(&ok, "x.toml").is_ok());
+        let text = format!("{ok}precision = \"mixed\"\n");
+        let e = Design::from_toml(&text, "x.toml").unwrap_err();
+        assert_eq!(e.key, "solver.diffusion");
+        assert!(e.message.contains("f64"), "{e}");
     }
 }

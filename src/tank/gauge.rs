@@ -5,8 +5,9 @@
 //! on a vertical line every dx/4 and reports where phi crosses 0.5 (linear interpolation between
 //! samples), read one of two ways ([`Reading`]): the highest crossing (scene probes), or the top
 //! of the liquid column standing on the floor (the tank's gauges: spray and detached drops above
-//! a dry gap of one kernel support do not count, as a wave probe's wetted wire or DualSPHysics's
-//! GaugeSWL, which takes the first crossing above the bottom, would not count them). A single
+//! a dry gap of one kernel support, and clusters shorter than one support above a shorter gap,
+//! do not count, as a wave probe's wetted wire or DualSPHysics's GaugeSWL, which takes the first
+//! crossing above the bottom, would not count them). A single
 //! isolated particle has phi <= W(0) dx^D < 0.5 (0.32 in 2D, 0.18 in 3D with the cubic spline at
 //! h = 1.2 dx), so a splashing particle does not move the surface. The liquid is mirrored across
 //! the nearby wall and the floor, so the wall and floor do not truncate the kernel and phi is ~1
@@ -14,6 +15,11 @@
 
 use crate::sph::solver::{Plane, Simulation};
 use nalgebra::SVector;
+
+/// The version of the tank's free-surface measurement (the gauges and how they read the
+/// column), recorded in a search's `search.json` so that `--resume` does not continue rows
+/// measured another way; results/README.md lists what each version changed.
+pub const MEASUREMENT: &str = "v4";
 
 /// Which crossing of phi = 0.5 on a gauge line is the free surface.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -24,8 +30,10 @@ pub enum Reading {
     /// the top of the liquid column that stands on the bottom of the line: scanning up, the
     /// first crossing below which the line is wet and above which it stays dry for at least
     /// one kernel support (voids shorter than that inside the column, and a dry film under it
-    /// next to the floor, are bridged); the bottom of the line when it is dry for one support
-    /// there, the top of the line when it never dries
+    /// next to the floor, are bridged, but a wet stretch above such a void counts only when it
+    /// is itself one support tall: a cluster falling back onto the column is not part of it);
+    /// the bottom of the line when it is dry for one support there, the top of the line when it
+    /// never dries
     Column,
 }
 
@@ -117,31 +125,58 @@ impl<const D: usize> WallGauge<D> {
                 }
                 z0
             }
-            Reading::Column => {
-                let gap = sim.kernel.support();
-                // the floor counts as wet, so a dry film under the liquid thinner than the gap
-                // (fixed boundary particles hold re-wetting liquid about a dx off the floor)
-                // does not end the column
-                let mut prev_phi = phi_at(z0);
-                let mut surface: Option<f64> = (prev_phi < 0.5).then_some(z0);
-                // the last crossing from wet to dry, while the dry stretch above it is < gap
-                for s in 1..=n {
-                    let (z_prev, z) = (z_of(s - 1), z_of(s));
-                    let phi = phi_at(z);
-                    if prev_phi >= 0.5 && phi < 0.5 {
-                        surface = Some(z_prev + (z - z_prev) * (prev_phi - 0.5) / (prev_phi - phi));
-                    } else if prev_phi < 0.5 && phi >= 0.5 {
-                        surface = None; // a void shorter than the gap: the column goes on
+            Reading::Column => self.column_top(&phi_at, n, &z_of, sim.kernel.support()),
+        }
+    }
+
+    /// The top of the liquid column standing on the bottom of the line ([`Reading::Column`]):
+    /// `phi_at(z)` the fluid fraction, samples `z_of(0..=n)`, `gap` one kernel support (m).
+    fn column_top(
+        &self,
+        phi_at: &dyn Fn(f64) -> f64,
+        n: i64,
+        z_of: &dyn Fn(i64) -> f64,
+        gap: f64,
+    ) -> f64 {
+        let z0 = z_of(0);
+        let crossing = |za: f64, zb: f64, pa: f64, pb: f64| za + (zb - za) * (pa - 0.5) / (pa - pb);
+        // the floor counts as wet, so a dry film under the liquid thinner than the gap (fixed
+        // boundary particles hold re-wetting liquid about a dx off the floor) does not end the
+        // column; when the line is dry at the floor the first wet stretch is the column
+        let mut prev_phi = phi_at(z0);
+        // the column's top so far: the end of the last wet stretch that counted
+        let mut top = z0;
+        // whether a wet stretch has counted (the first one, from the floor or above a dry
+        // film next to it, always does)
+        let mut counted = false;
+        // where the current wet stretch began; None while the line is dry
+        let mut wet_from: Option<f64> = (prev_phi >= 0.5).then_some(z0);
+        for s in 1..=n {
+            let (z_prev, z) = (z_of(s - 1), z_of(s));
+            let phi = phi_at(z);
+            if prev_phi < 0.5 && phi >= 0.5 {
+                wet_from = Some(crossing(z_prev, z, prev_phi, phi));
+            } else if prev_phi >= 0.5 && phi < 0.5 {
+                let end = crossing(z_prev, z, prev_phi, phi);
+                // a wet stretch above a void shorter than the gap continues the column only
+                // when it is itself one support tall: a drop or a small cluster falling back
+                // next to the column (phi >= 0.5 over a few mm) is not liquid standing on it
+                if let Some(from) = wet_from.take() {
+                    if !counted || end - from >= gap {
+                        top = end;
+                        counted = true;
                     }
-                    if let Some(top) = surface {
-                        if z - top >= gap {
-                            return top;
-                        }
-                    }
-                    prev_phi = phi;
                 }
-                surface.unwrap_or(self.z_top)
             }
+            if wet_from.is_none() && z - top >= gap {
+                return top;
+            }
+            prev_phi = phi;
+        }
+        match wet_from {
+            // wet at the top of the line: the column reaches it when that stretch counts
+            Some(from) if !counted || self.z_top - from >= gap => self.z_top,
+            _ => top,
         }
     }
 }
@@ -210,21 +245,27 @@ mod tests {
 
     const DX: f64 = 0.005;
 
-    /// A 2D lattice column x in [0, 0.1], z from `z0` to 0.05 m without the rows in `holes`
-    /// (row indices), and a 3 x 3 blob at z = 0.08..0.095 m over x = 0.05 (spray).
-    fn column(z0: f64, holes: &[usize]) -> Simulation<2> {
+    /// A 2D lattice column x in [0, 0.1], z from `z0` to `z1` m without the rows in `holes`
+    /// (row indices), and a cluster of `rows` x `cols` particles over x = 0.05 with its lowest
+    /// row's centres at z = `blob_z` (spray, or a cluster falling back).
+    fn column_with(
+        (z0, z1): (f64, f64),
+        holes: &[usize],
+        (blob_z, rows, cols): (f64, usize, usize),
+    ) -> Simulation<2> {
         let mut p = Particles::<2>::default();
         let m = 1000.0 * DX * DX;
-        let rows = ((0.05 - z0) / DX).round() as usize;
-        for k in (0..rows).filter(|k| !holes.contains(k)) {
+        let n_rows = ((z1 - z0) / DX).round() as usize;
+        for k in (0..n_rows).filter(|k| !holes.contains(k)) {
             for i in 0..20 {
                 let x = SVector::<f64, 2>::new((i as f64 + 0.5) * DX, z0 + (k as f64 + 0.5) * DX);
                 p.push(x, SVector::zeros(), 1000.0, m, Kind::Fluid, group::FLUID);
             }
         }
-        for k in 0..3 {
-            for i in 0..3 {
-                let x = SVector::<f64, 2>::new(0.045 + i as f64 * DX, 0.08 + k as f64 * DX);
+        let x_blob = 0.05 - 0.5 * (cols as f64 - 1.0) * DX;
+        for k in 0..rows {
+            for i in 0..cols {
+                let x = SVector::<f64, 2>::new(x_blob + i as f64 * DX, blob_z + k as f64 * DX);
                 p.push(x, SVector::zeros(), 1000.0, m, Kind::Fluid, group::FLUID);
             }
         }
@@ -232,6 +273,11 @@ mod tests {
         let rep = Repulsion::monaghan(DX, 1.0);
         let prm = SolverOptions::default().params(Diffusion::Fourtakas, DX, 10.0, body, rep, None);
         Simulation::new(prm, p).unwrap()
+    }
+
+    /// [`column_with`] up to 0.05 m and a 3 x 3 blob at z = 0.08..0.09 m.
+    fn column(z0: f64, holes: &[usize]) -> Simulation<2> {
+        column_with((z0, 0.05), holes, (0.08, 3, 3))
     }
 
     fn line(reading: Reading) -> WallGauge<2> {
@@ -261,5 +307,34 @@ mod tests {
         // a dry stretch of more than one support at the floor: the line is dry
         let high = line(Reading::Column).height(&column(0.035, &[]));
         assert_eq!(high, 0.0);
+    }
+
+    /// A wet stretch above a void shorter than the gap continues the column only when it is
+    /// one support tall (12 mm here): a cluster two rows thick 5 mm above the column (phi >= 0.5
+    /// over about 8 mm) does not count, one three rows thick (15 mm) does; the first stretch
+    /// counts however thin it is (a 10 mm layer over a dry film next to the floor).
+    #[test]
+    fn column_reading_skips_clusters_shorter_than_a_support() {
+        let thin_cluster = column_with((0.0, 0.05), &[], (0.06, 2, 4));
+        let top = line(Reading::Column).height(&thin_cluster);
+        assert!(
+            (top - 0.05).abs() < 0.1 * DX,
+            "column under a cluster {top}"
+        );
+        let spray = line(Reading::Highest).height(&thin_cluster);
+        assert!(
+            spray > 0.065,
+            "the highest crossing reads the cluster: {spray}"
+        );
+        let tall = line(Reading::Column).height(&column_with((0.0, 0.05), &[], (0.06, 3, 3)));
+        assert!(
+            (tall - 0.0725).abs() < 0.1 * DX,
+            "a tall stretch continues it: {tall}"
+        );
+        let film = line(Reading::Column).height(&column_with((DX, 0.015), &[], (0.12, 1, 1)));
+        assert!(
+            (film - 0.015).abs() < 0.1 * DX,
+            "thin layer over a dry film {film}"
+        );
     }
 }

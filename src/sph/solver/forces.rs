@@ -14,7 +14,7 @@ use rayon::prelude::*;
 /// the mirror images of the particles across it: `f(j, r_ij, r^2, image plane)`, where for an
 /// image r_ij = x - M(x_j) (the mirror of M(x) - x_j).
 #[inline(always)]
-fn neighbours_and_images<const D: usize>(
+pub(super) fn neighbours_and_images<const D: usize>(
     grid: &CellGrid<D>,
     pos: &[SVector<f64, D>],
     symmetry: &[Plane<D>],
@@ -180,7 +180,7 @@ impl<const D: usize> Simulation<D> {
                     Diffusion::Fourtakas => (prm.body.vector::<D>(self.time)
                         * (prm.eos.rho0 / (prm.eos.c0 * prm.eos.c0)))
                         .into(),
-                    Diffusion::MolteniColagrossi => [0.0; D],
+                    Diffusion::MolteniColagrossi | Diffusion::Antuono => [0.0; D],
                 },
                 alpha_c0_h: prm.alpha * prm.eos.c0 * h,
                 artificial: prm.alpha * prm.eos.c0 * h > 0.0,
@@ -195,14 +195,18 @@ impl<const D: usize> Simulation<D> {
             rho: &self.rho_pred,
             inv_rho: &self.inv_rho,
             pr2: &self.p_over_rho2,
+            grad: &self.grad_rho,
             shape: std::marker::PhantomData,
         }
     }
 
     /// Whether this run's force loop computes its pairs in f32 (`precision = "mixed"`, and no
-    /// repulsive particles, whose force the lanes do not compute).
+    /// repulsive particles, whose force the lanes do not compute, nor Antuono's diffusion,
+    /// whose gradients they do not carry; files refuse that pair of options).
     pub(super) fn mixed(&self) -> bool {
-        self.params.precision == Precision::Mixed && !self.has_repulsive
+        self.params.precision == Precision::Mixed
+            && !self.has_repulsive
+            && self.params.diffusion != Diffusion::Antuono
     }
 
     /// The packed f32 state of every particle for the mixed-precision loop, from the predicted
@@ -259,6 +263,7 @@ impl<const D: usize> Simulation<D> {
         if mixed && self.params.density == DensityMethod::Summation {
             self.pack_f32();
         }
+        self.density_gradients::<S>();
         let mut acc32 = std::mem::take(&mut self.acc32);
         let prm = &self.params;
         let p = &self.particles;

@@ -12,6 +12,7 @@
 
 mod diagnostics;
 mod forces;
+mod gradient;
 mod integration;
 mod mdbc;
 mod pair;
@@ -104,6 +105,9 @@ pub struct Simulation<const D: usize> {
     p_over_rho2: Vec<f64>,
     /// 1/rho of the predicted density
     inv_rho: Vec<f64>,
+    /// the renormalised gradient of the predicted density, for Antuono's diffusion (empty with
+    /// the other terms)
+    grad_rho: Vec<SVector<f64, D>>,
     /// the predicted state packed in f32 for the mixed-precision force loop (empty in f64)
     packed: Vec<pair::Partner<f32, D>>,
     /// the positions relative to the grid's centre in f32, for the mixed loop (empty in f64)
@@ -151,6 +155,7 @@ impl<const D: usize> Simulation<D> {
             rho_pred: vec![0.0; n],
             p_over_rho2: vec![0.0; n],
             inv_rho: vec![0.0; n],
+            grad_rho: Vec::new(),
             packed: Vec::new(),
             pos32: Vec::new(),
             acc32: Vec::new(),

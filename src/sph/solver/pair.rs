@@ -183,6 +183,9 @@ pub(super) struct LaneIn<T, const D: usize> {
     pub(super) r: [T; D],
     /// the partners' state (velocity v_j, not v_ij)
     pub(super) p: Partner<T, D>,
+    /// a part of rho_j - rho_i the density diffusion leaves alone besides the hydrostatic
+    /// one: Antuono's linear part ([`equations::antuono_linear_difference`]), else zero
+    pub(super) lin: T,
 }
 
 /// What the pairs add to each side: accelerations and density rates, one pair per lane.
@@ -234,8 +237,10 @@ pub(super) fn lanes<T: Real, S: Shape, const D: usize>(
         d_i = pj.mass * cont;
         d_j = pi.mass * cont;
         if c.diffusion {
-            let drho_ji =
-                pj.rho - pi.rho - equations::hydrostatic_density_difference(&c.hydro, rij);
+            let drho_ji = pj.rho
+                - pi.rho
+                - equations::hydrostatic_density_difference(&c.hydro, rij)
+                - inp.lin;
             let vol_j = pj.mass * pj.inv_rho;
             let vol_i = pi.mass * pi.inv_rho;
             d_i = d_i
@@ -285,6 +290,9 @@ pub(super) struct PairTerms<'a, S: Shape, const D: usize> {
     pub(super) rho: &'a [f64],
     pub(super) inv_rho: &'a [f64],
     pub(super) pr2: &'a [f64],
+    /// the renormalised density gradients of Antuono's diffusion (kg/m^(D+1)); empty with
+    /// the other terms
+    pub(super) grad: &'a [SVector<f64, D>],
     pub(super) shape: std::marker::PhantomData<S>,
 }
 
@@ -293,6 +301,8 @@ pub(super) struct PairTerms<'a, S: Shape, const D: usize> {
 pub(super) struct PairP<const D: usize> {
     pub(super) p: Partner<f64, D>,
     pub(super) kind: Kind,
+    /// its renormalised density gradient (Antuono's diffusion; zero otherwise)
+    pub(super) grad: SVector<f64, D>,
 }
 
 /// What a pair adds to each side: accelerations and density rates.
@@ -318,6 +328,22 @@ impl<S: Shape, const D: usize> PairTerms<'_, S, D> {
                 fluid: if kind == Kind::Fluid { 1.0 } else { 0.0 },
             },
             kind,
+            grad: if self.grad.is_empty() {
+                SVector::zeros()
+            } else {
+                self.grad[k]
+            },
+        }
+    }
+
+    /// The linear part of rho_j - rho_i the diffusion leaves alone for the pair at r_ij
+    /// (Antuono's; zero with the other terms).
+    #[inline(always)]
+    pub(super) fn linear_part(&self, pi: &PairP<D>, pj: &PairP<D>, rij: &SVector<f64, D>) -> f64 {
+        if self.grad.is_empty() {
+            0.0
+        } else {
+            equations::antuono_linear_difference(&pi.grad.into(), &pj.grad.into(), &(*rij).into())
         }
     }
 
@@ -364,6 +390,7 @@ impl<S: Shape, const D: usize> PairTerms<'_, S, D> {
         let inp = LaneIn {
             r: (*rij).into(),
             p: pj.p,
+            lin: self.linear_part(pi, pj, rij),
         };
         let o = lanes::<f64, S, D>(&self.consts, &pi.p, &inp);
         Some(PairOut {

@@ -30,6 +30,13 @@ pub enum Diffusion {
     /// hydrostatic part under the felt body force f(t), so hydrostatic balance is left alone
     /// (the same tilt: left wall 0.4 % low)
     Fourtakas,
+    /// Antuono et al. (2010, Comput. Phys. Commun. 181, 532; 2012, Comput. Fluids 69, 66),
+    /// the renormalised delta-SPH: the same term on the density difference less its linear
+    /// part estimated from the renormalised density gradients,
+    /// psi_ij = 2 (rho_j - rho_i) r_ji/r^2 - (grad rho_i + grad rho_j), so any linear density
+    /// field (the hydrostatic one among them, whatever the felt force) is left alone. Costs a
+    /// gradient pass over the neighbours each step; computed in f64 only
+    Antuono,
 }
 
 impl Diffusion {
@@ -38,6 +45,7 @@ impl Diffusion {
         match self {
             Diffusion::MolteniColagrossi => "molteni-colagrossi",
             Diffusion::Fourtakas => "fourtakas",
+            Diffusion::Antuono => "antuono",
         }
     }
 }
@@ -272,7 +280,7 @@ pub enum Precision {
     /// 2^-24 of the half extent off, whatever the coordinates of the tank), velocities,
     /// densities (as deviations from rho0), p/rho^2 and masses rounded to f32; eight pairs of
     /// a particle at a time in SIMD lanes, the sums in f32. Scenes with repulsive particles
-    /// compute in f64
+    /// compute in f64 (and so would Antuono's diffusion, which files refuse with `mixed`)
     Mixed,
 }
 

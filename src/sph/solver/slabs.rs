@@ -147,6 +147,7 @@ impl<S: Shape, const D: usize> SlabLoop for F64Loop<'_, '_, S, D> {
                     let inp = LaneIn {
                         r: rij.into(),
                         p: other.p,
+                        lin: pairs.linear_part(&me, &other, &rij),
                     };
                     let o = lanes::<f64, S, D>(&pairs.consts, &me.p, &inp);
                     a += SVector::from(o.a_i);
@@ -186,7 +187,8 @@ fn images<S: Shape, const D: usize>(
         if r2 >= support2 {
             continue;
         }
-        let other = pairs.particle(j, plane.mirror_vector(&pairs.vel[j]));
+        let mut other = pairs.particle(j, plane.mirror_vector(&pairs.vel[j]));
+        other.grad = plane.mirror_vector(&other.grad);
         if let Some(o) = pairs.pair(&me, &other, &rij, r2) {
             a += o.a_i;
             d += o.d_i;
@@ -328,6 +330,7 @@ impl<S: Shape, const D: usize> MixedLoop<'_, '_, S, D> {
                 mass: lanes!(l => p[l].mass),
                 fluid: lanes!(l => p[l].fluid),
             },
+            lin: Lanes::ZERO,
         }
     }
 

@@ -37,7 +37,8 @@ pub struct Variant {
 }
 
 /// The variants compared: Fourtakas's term (the default of scenes and designs), Molteni and
-/// Colagrossi's, and none.
+/// Colagrossi's, none, and Antuono's renormalised term (last, so that the curves of the
+/// others keep their file numbers).
 pub fn variants() -> Vec<Variant> {
     vec![
         Variant {
@@ -54,6 +55,11 @@ pub fn variants() -> Vec<Variant> {
             label: "no diffusion",
             diffusion: Diffusion::Fourtakas,
             delta: 0.0,
+        },
+        Variant {
+            label: "Antuono (renormalised), delta 0.1",
+            diffusion: Diffusion::Antuono,
+            delta: 0.1,
         },
     ]
 }
