@@ -110,8 +110,9 @@ fn hydrostatic_tank_stays_at_rest() {
     // liquid's density every step, and the liquid next to them settles closer to the walls)
     hydrostatic_check(BoundaryMethod::FixedParticles, None, 0.005);
     hydrostatic_check(BoundaryMethod::Mdbc, None, 0.01);
-    // Antuono's renormalised term leaves a linear density field alone (measured, DBC: v_max
-    // 3.2e-4 m/s, mid-depth +0.68 %, floor -0.08 %: the Tait density of the hydrostatic
+    // Antuono's renormalised term leaves a linear density field alone (measured with the first,
+    // cell-grid version of its gradient pass, DBC: v_max 3.2e-4 m/s, mid-depth +0.68 %, floor
+    // -0.08 %: the Tait density of the hydrostatic
     // column is not quite linear, and the gradient's sums stop at the free surface)
     hydrostatic_check(
         BoundaryMethod::FixedParticles,

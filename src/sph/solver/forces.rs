@@ -14,7 +14,7 @@ use rayon::prelude::*;
 /// the mirror images of the particles across it: `f(j, r_ij, r^2, image plane)`, where for an
 /// image r_ij = x - M(x_j) (the mirror of M(x) - x_j).
 #[inline(always)]
-pub(super) fn neighbours_and_images<const D: usize>(
+fn neighbours_and_images<const D: usize>(
     grid: &CellGrid<D>,
     pos: &[SVector<f64, D>],
     symmetry: &[Plane<D>],

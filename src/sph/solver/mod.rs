@@ -108,6 +108,9 @@ pub struct Simulation<const D: usize> {
     /// the renormalised gradient of the predicted density, for Antuono's diffusion (empty with
     /// the other terms)
     grad_rho: Vec<SVector<f64, D>>,
+    /// the matrices L^-1 of those gradients' renormalisation (scratch; empty with the other
+    /// terms)
+    grad_l: Vec<nalgebra::SMatrix<f64, D, D>>,
     /// the predicted state packed in f32 for the mixed-precision force loop (empty in f64)
     packed: Vec<pair::Partner<f32, D>>,
     /// the positions relative to the grid's centre in f32, for the mixed loop (empty in f64)
@@ -156,6 +159,7 @@ impl<const D: usize> Simulation<D> {
             p_over_rho2: vec![0.0; n],
             inv_rho: vec![0.0; n],
             grad_rho: Vec::new(),
+            grad_l: Vec::new(),
             packed: Vec::new(),
             pos32: Vec::new(),
             acc32: Vec::new(),

@@ -30,12 +30,13 @@ pub enum Diffusion {
     /// hydrostatic part under the felt body force f(t), so hydrostatic balance is left alone
     /// (the same tilt: left wall 0.4 % low)
     Fourtakas,
-    /// Antuono et al. (2010, Comput. Phys. Commun. 181, 532; 2012, Comput. Fluids 69, 66),
+    /// Antuono et al. (2010, Comput. Phys. Commun. 181, 532; 2012, Comput. Phys. Commun. 183, 2570),
     /// the renormalised delta-SPH: the same term on the density difference less its linear
     /// part estimated from the renormalised density gradients,
     /// psi_ij = 2 (rho_j - rho_i) r_ji/r^2 - (grad rho_i + grad rho_j), so any linear density
     /// field (the hydrostatic one among them, whatever the felt force) is left alone. Costs a
-    /// gradient pass over the neighbours each step; computed in f64 only
+    /// gradient pass over the pair lists each step (1.6x the run time of the 3D tank); computed
+    /// in f64 only
     Antuono,
 }
 

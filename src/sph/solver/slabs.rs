@@ -31,7 +31,7 @@ pub(super) trait SlabOut: Send + Sized {
     fn split_at(self, at: usize) -> (Self, Self);
 }
 
-impl<const D: usize> SlabOut for (&mut [SVector<f64, D>], &mut [f64]) {
+impl<A: Send, B: Send> SlabOut for (&mut [A], &mut [B]) {
     fn split_at(self, at: usize) -> (Self, Self) {
         let (a0, a1) = self.0.split_at_mut(at);
         let (d0, d1) = self.1.split_at_mut(at);
