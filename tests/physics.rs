@@ -105,15 +105,15 @@ damping_until = 4.0
 /// (the default) and with mDBC walls.
 #[test]
 fn hydrostatic_tank_stays_at_rest() {
-    // measured (Fourtakas diffusion): DBC mid-depth +0.27 %, floor -0.38 %, v_max 4.7e-4 m/s;
+    // measured (Fourtakas diffusion): DBC mid-depth +0.27 %, floor -0.39 %, v_max 2.3e-4 m/s;
     // mDBC mid-depth +0.66 %, floor -0.12 %, v_max 1.7e-3 m/s (the wall particles follow the
     // liquid's density every step, and the liquid next to them settles closer to the walls)
     hydrostatic_check(BoundaryMethod::FixedParticles, None, 0.005);
     hydrostatic_check(BoundaryMethod::Mdbc, None, 0.01);
-    // Antuono's renormalised term leaves a linear density field alone (measured with the first,
-    // cell-grid version of its gradient pass, DBC: v_max 3.2e-4 m/s, mid-depth +0.68 %, floor
-    // -0.08 %: the Tait density of the hydrostatic
-    // column is not quite linear, and the gradient's sums stop at the free surface)
+    // Antuono's renormalised term leaves a linear density field alone (measured with its
+    // pass over the pair lists, DBC: v_max 3.2e-4 m/s, mid-depth +0.68 %, floor -0.08 %, as
+    // with the first, cell-grid version: the Tait density of the hydrostatic column is not
+    // quite linear, and the gradient's sums stop at the free surface)
     hydrostatic_check(
         BoundaryMethod::FixedParticles,
         Some(Diffusion::Antuono),

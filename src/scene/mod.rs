@@ -523,9 +523,9 @@ mod tests {
             max_u > 8.0 * max_h && med_u > 8.0 * med_h,
             "uniform start: max {max_u}, median {med_u} dx"
         );
-        // Antuono's renormalised diffusion does no better (measured with the first, cell-grid
-        // version of its gradient pass: max 0.036 dx, median 0.0016 dx): what moves is the free
-        // surface at the walls, not the diffusion's doing
+        // Antuono's renormalised diffusion does no better (measured with its pass over the
+        // pair lists, as with the first, cell-grid version: max 0.036 dx, median 0.0016 dx):
+        // what moves is the free surface at the walls, not the diffusion's doing
         let (max_a, med_a) = column_at_rest_moves(true, "antuono");
         println!("column at rest, antuono: max {max_a} dx, median {med_a} dx");
         assert!(

@@ -106,13 +106,17 @@ fn previous_rows(
             csv.display()
         )));
     }
+    // search.json read once: its fingerprint and the measurement version of its rows
     let sj = out.join("search.json");
-    let recorded = std::fs::read_to_string(&sj).ok().and_then(|t| {
-        serde_json::from_str::<serde_json::Value>(&t)
-            .ok()
-            .and_then(|v| v["fingerprint"].as_str().map(String::from))
-    });
-    match recorded {
+    let recorded = std::fs::read_to_string(&sj)
+        .ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok());
+    let field = |name: &str| {
+        recorded
+            .as_ref()
+            .and_then(|v| v[name].as_str().map(String::from))
+    };
+    match field("fingerprint") {
         None => {
             return Err(input(format!(
                 "{} holds evaluations.csv but no readable search.json: it cannot be shown to be this search; choose another --out (nothing was changed)",
@@ -128,11 +132,7 @@ fn previous_rows(
         Some(_) => {}
     }
     // rows measured by another version of the gauges would not be comparable with new ones
-    let measured = std::fs::read_to_string(&sj).ok().and_then(|t| {
-        serde_json::from_str::<serde_json::Value>(&t)
-            .ok()
-            .and_then(|v| v["measurement"].as_str().map(String::from))
-    });
+    let measured = field("measurement");
     if measured.as_deref() != Some(MEASUREMENT) {
         return Err(input(format!(
             "{} was measured with measurement {} and this binary measures {MEASUREMENT} (results/README.md lists what changed): its rows cannot be continued; choose another --out (nothing was changed)",

@@ -108,6 +108,35 @@ pub fn antuono_linear_difference<const D: usize>(
     -0.5 * dot(&g, rij)
 }
 
+/// The free-surface threshold of particle shifting on the position divergence
+/// div r_i = -sum_j V_j r_ij . grad_i W_ij (D in the bulk, about D/2 at a flat surface):
+/// below it a particle counts as at or next to the free surface and is not shifted. These
+/// are DualSPHysics's values (`ShiftTFS`, Crespo et al. 2015, Comput. Phys. Commun. 187, 204):
+/// 1.5 in 2D, 2.75 in 3D.
+pub fn shifting_surface_threshold(dim: usize) -> f64 {
+    if dim == 2 {
+        1.5
+    } else {
+        2.75
+    }
+}
+
+/// Fickian particle shifting (Lind et al. 2012, J. Comput. Phys. 231, 1499, eq. 9, with the
+/// diffusivity of Skillen et al. 2013, Comput. Methods Appl. Mech. Eng. 265, 163):
+/// delta r_i = -D grad C_i, D = A h |v_i| dt, where C_i = sum_j V_j W_ij is the particle
+/// concentration and grad C_i = sum_j V_j grad_i W_ij. It moves a particle from where its
+/// neighbours crowd towards where they are sparse, by a distance that scales with how far it
+/// travels in the step. `a_h` is A h (m), `speed` |v_i| (m/s), `dt` (s).
+#[inline(always)]
+pub fn fickian_shift<const D: usize>(
+    a_h: f64,
+    speed: f64,
+    dt: f64,
+    grad_c: &nalgebra::SVector<f64, D>,
+) -> nalgebra::SVector<f64, D> {
+    grad_c * (-a_h * speed * dt)
+}
+
 /// a . b summed from the first component on (the order nalgebra's `dot` takes for short
 /// vectors, so that f64 results do not depend on which of the two computed them).
 #[inline(always)]

@@ -77,6 +77,13 @@ pub struct SolverOptions {
     /// fingerprint
     #[serde(skip_serializing_if = "Option::is_none")]
     pub precision: Option<Precision>,
+    /// particle shifting (Lind et al. 2012, J. Comput. Phys. 231, 1499): each step every liquid
+    /// particle away from the free surface also moves by -A h |v| dt grad C, C the particle
+    /// concentration sum_j V_j W_ij over the liquid and the fixed wall particles (Skillen et al.
+    /// 2013's diffusivity). The value is A (dimensionless, in [0, 6]; 2 is DualSPHysics's);
+    /// unset or 0: no shifting (the default), and left out of a search's fingerprint
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub shifting: Option<f64>,
     /// walls and baffles: fixed-particles (default), mdbc, repulsive, reflective
     pub boundary: BoundaryMethod,
     /// fraction of normal velocity lost at a reflective wall; default 0.1
@@ -108,6 +115,7 @@ impl Default for SolverOptions {
             dt_floor_ratio: 1e-3,
             neighbour_skin: 0.1,
             precision: None,
+            shifting: None,
             boundary: BoundaryMethod::FixedParticles,
             wall_damping: 0.1,
             damping_rate: 0.0,
@@ -159,6 +167,7 @@ impl SolverOptions {
             dt_floor: self.dt_floor_ratio * self.cfl * h / c0,
             skin: self.neighbour_skin,
             precision: self.precision.unwrap_or_default(),
+            shifting: self.shifting.unwrap_or(0.0),
             ghosts: Vec::new(),
         }
     }

@@ -317,6 +317,14 @@ pub(crate) fn validate_solver(s: &crate::sph::options::SolverOptions) -> Result<
     }
     finite_nonneg("solver.damping_rate", s.damping_rate)?;
     finite_nonneg("solver.damping_until", s.damping_until)?;
+    if let Some(a) = s.shifting {
+        if !(a.is_finite() && (0.0..=6.0).contains(&a)) {
+            return Err(DesignError::key(
+                "solver.shifting",
+                format!("{a} is not allowed: the shifting coefficient A must lie in [0, 6] (2 is DualSPHysics's; 0 or unset: no shifting)"),
+            ));
+        }
+    }
     use crate::sph::solver::{Diffusion, Precision};
     if s.diffusion == Some(Diffusion::Antuono) && s.precision == Some(Precision::Mixed) {
         return Err(DesignError::key(
@@ -512,5 +520,21 @@ end_time = 1.0
         let e = Design::from_toml(&text, "x.toml").unwrap_err();
         assert_eq!(e.key, "solver.diffusion");
         assert!(e.message.contains("f64"), "{e}");
+    }
+
+    /// The shifting coefficient is checked against its range, with the key named.
+    #[test]
+    fn shifting_out_of_range_is_refused() {
+        let ok = format!("{BASE}[solver]\nshifting = 2.0\n");
+        assert_eq!(
+            Design::from_toml(&ok, "x.toml").unwrap().solver.shifting,
+            Some(2.0)
+        );
+        for bad in ["-1.0", "7.0", "nan"] {
+            let text = format!("{BASE}[solver]\nshifting = {bad}\n");
+            let e = Design::from_toml(&text, "x.toml").unwrap_err();
+            assert_eq!(e.key, "solver.shifting", "{bad}");
+            assert!(e.message.contains("[0, 6]"), "{e}");
+        }
     }
 }

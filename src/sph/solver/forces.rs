@@ -264,6 +264,7 @@ impl<const D: usize> Simulation<D> {
             self.pack_f32();
         }
         self.density_gradients::<S>();
+        self.shifting_gradients::<S>();
         let mut acc32 = std::mem::take(&mut self.acc32);
         let prm = &self.params;
         let p = &self.particles;

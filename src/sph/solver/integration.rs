@@ -24,6 +24,8 @@ impl<const D: usize> Simulation<D> {
             let bodies = &self.params.bodies;
             let group = &p.group;
             let t = self.time;
+            let shift_grad = &self.shift_grad;
+            let a_h = self.params.shifting * self.kernel.h();
             let moved = p
                 .pos
                 .par_iter_mut()
@@ -36,6 +38,11 @@ impl<const D: usize> Simulation<D> {
                     Kind::Fluid => {
                         *v += acc[i] * (0.5 * dt);
                         *x += *v * dt;
+                        // the particle shift, where the run shifts (zero length otherwise)
+                        let shift = Self::shift_of(shift_grad, a_h, i, v.norm(), dt);
+                        if !shift_grad.is_empty() {
+                            *x += shift;
+                        }
                         if rate {
                             *rho += 0.5 * dt * drho[i];
                         }
@@ -59,8 +66,9 @@ impl<const D: usize> Simulation<D> {
                                 }
                             }
                         }
-                        // a reflection only shortens the way: the particle moved <= |v| dt
-                        v.norm() * dt
+                        // a reflection only shortens the way: the particle moved
+                        // <= |v| dt + |shift|
+                        v.norm() * dt + shift.norm()
                     }
                     Kind::Fixed => {
                         if rate {

@@ -2,7 +2,8 @@
 //!
 //! One step (kick-drift-kick leapfrog, one force evaluation per step):
 //! 1. kick: v_{n+1/2} = v_n + dt/2 a_n, rho_{n+1/2} = rho_n + dt/2 D_n (rate density);
-//! 2. drift: x_{n+1} = x_n + dt v_{n+1/2}; reflective walls and symmetry planes reflect;
+//! 2. drift: x_{n+1} = x_n + dt v_{n+1/2} (plus the particle shift, where a run shifts);
+//!    reflective walls and symmetry planes reflect;
 //! 3. sort the particles by cell and rebuild the grid;
 //! 4. predict v* = v_{n+1/2} + dt/2 a_n, rho* = rho_{n+1/2} + dt/2 D_n (or the summation density);
 //! 5. forces: a_{n+1}, D_{n+1} from (x_{n+1}, v*, rho*);
@@ -17,6 +18,7 @@ mod integration;
 mod mdbc;
 mod pair;
 mod params;
+mod shifting;
 mod slabs;
 
 pub use params::{
@@ -111,6 +113,12 @@ pub struct Simulation<const D: usize> {
     /// the matrices L^-1 of those gradients' renormalisation (scratch; empty with the other
     /// terms)
     grad_l: Vec<nalgebra::SMatrix<f64, D, D>>,
+    /// the concentration gradients grad C of particle shifting at the last force evaluation
+    /// (zero at the free surface and for walls; empty without shifting)
+    shift_grad: Vec<SVector<f64, D>>,
+    /// the position divergences of those gradients' free-surface test (scratch; empty without
+    /// shifting)
+    shift_div: Vec<f64>,
     /// the predicted state packed in f32 for the mixed-precision force loop (empty in f64)
     packed: Vec<pair::Partner<f32, D>>,
     /// the positions relative to the grid's centre in f32, for the mixed loop (empty in f64)
@@ -160,6 +168,8 @@ impl<const D: usize> Simulation<D> {
             inv_rho: vec![0.0; n],
             grad_rho: Vec::new(),
             grad_l: Vec::new(),
+            shift_grad: Vec::new(),
+            shift_div: Vec::new(),
             packed: Vec::new(),
             pos32: Vec::new(),
             acc32: Vec::new(),
@@ -632,6 +642,23 @@ mod tests {
     #[test]
     fn mixed_forces_do_not_depend_on_the_thread_count() {
         assert_eq!(five_steps_on(1, mixed_cloud), five_steps_on(3, mixed_cloud));
+    }
+
+    /// The cloud with particle shifting (A = 2).
+    fn shifting_cloud() -> Simulation<3> {
+        let sim = cloud();
+        let mut prm = sim.params.clone();
+        prm.shifting = 2.0;
+        Simulation::new(prm, cloud().particles.clone()).unwrap()
+    }
+
+    /// Shifting gives bit-identical results on 1 and 3 threads, and it moves the particles
+    /// (the positions differ from the unshifted run's).
+    #[test]
+    fn shifting_does_not_depend_on_the_thread_count() {
+        let one = five_steps_on(1, shifting_cloud);
+        assert_eq!(one, five_steps_on(3, shifting_cloud));
+        assert_ne!(one.2, five_steps_on(1, cloud).2);
     }
 
     /// The force loop gives bit-identical results on 1 and 3 threads.

@@ -263,6 +263,9 @@ pub struct SimParams<const D: usize> {
     pub skin: f64,
     /// the float type of the force loop's pairs
     pub precision: Precision,
+    /// particle shifting coefficient A of Lind et al. (2012) with Skillen et al.'s (2013)
+    /// diffusivity A h |v| dt (0: no shifting; see `solver::shifting`)
+    pub shifting: f64,
     /// mDBC ghost node of every particle by creation id (`None`: a DBC wall particle, or not
     /// a wall particle); empty: every wall particle is DBC (see `solver::mdbc`)
     pub ghosts: Vec<Option<SVector<f64, D>>>,

@@ -1,6 +1,6 @@
 //! Wall pressure of a dam break against measurement (issue 19): Buchner's (2002) MARIN dam
 //! break, a column H high and 2H wide hitting the far wall, where sensors P1 and P2 measured the
-//! pressure. Three density diffusion terms are compared on the first impact, the pressure after
+//! pressure. The density diffusion terms (and particle shifting) are compared on the first impact, the pressure after
 //! it, the sensors' sample-to-sample noise and the run time. Times are t sqrt(g/H), pressures
 //! p / (rho0 g H).
 
@@ -34,32 +34,44 @@ pub struct Variant {
     pub diffusion: Diffusion,
     /// its coefficient delta (0: none)
     pub delta: f64,
+    /// the particle shifting coefficient A (0: none; `[solver] shifting`)
+    pub shifting: f64,
 }
 
 /// The variants compared: Fourtakas's term (the default of scenes and designs), Molteni and
-/// Colagrossi's, none, and Antuono's renormalised term (last, so that the curves of the
-/// others keep their file numbers).
+/// Colagrossi's, none, Antuono's renormalised term, and Fourtakas's with Lind's particle
+/// shifting (each added last, so that the curves of the others keep their file numbers).
 pub fn variants() -> Vec<Variant> {
     vec![
         Variant {
             label: "Fourtakas, delta 0.1 (default)",
             diffusion: Diffusion::Fourtakas,
             delta: 0.1,
+            shifting: 0.0,
         },
         Variant {
             label: "Molteni-Colagrossi, delta 0.1",
             diffusion: Diffusion::MolteniColagrossi,
             delta: 0.1,
+            shifting: 0.0,
         },
         Variant {
             label: "no diffusion",
             diffusion: Diffusion::Fourtakas,
             delta: 0.0,
+            shifting: 0.0,
         },
         Variant {
             label: "Antuono (renormalised), delta 0.1",
             diffusion: Diffusion::Antuono,
             delta: 0.1,
+            shifting: 0.0,
+        },
+        Variant {
+            label: "Fourtakas, delta 0.1, shifting A = 2",
+            diffusion: Diffusion::Fourtakas,
+            delta: 0.1,
+            shifting: 2.0,
         },
     ]
 }
@@ -217,6 +229,7 @@ pub fn pressure_run(
     let (scene, s) = run_scene_with(scene_path, dx, work, |o| {
         o.diffusion = Some(v.diffusion);
         o.delta = v.delta;
+        o.shifting = (v.shifting > 0.0).then_some(v.shifting);
     })?;
     let p = work.join("sensors.csv");
     let t = Table::read(&p)?;
