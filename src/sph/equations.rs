@@ -108,33 +108,45 @@ pub fn antuono_linear_difference<const D: usize>(
     -0.5 * dot(&g, rij)
 }
 
-/// The free-surface threshold of particle shifting on the position divergence
-/// div r_i = -sum_j V_j r_ij . grad_i W_ij (D in the bulk, about D/2 at a flat surface):
-/// below it a particle counts as at or next to the free surface and is not shifted. These
-/// are DualSPHysics's values (`ShiftTFS`, Crespo et al. 2015, Comput. Phys. Commun. 187, 204):
-/// 1.5 in 2D, 2.75 in 3D.
-pub fn shifting_surface_threshold(dim: usize) -> f64 {
-    if dim == 2 {
-        1.5
+/// The free-surface factor of particle shifting on the position divergence
+/// div r_i = -sum_j V_j r_ij . grad_i W_ij (D in the bulk, about D/2 at a flat surface), as
+/// DualSPHysics applies it (Crespo et al. 2015, Comput. Phys. Commun. 187, 204; its
+/// `ShiftTFS`): 0 below the threshold T (1.5 in 2D, 2.75 in 3D: a particle at or next to the
+/// free surface, where grad C points into the liquid and a shift would push it out), and
+/// (div r - T)/(D - T) above it, so that the shift fades in over the layers below the
+/// surface instead of pushing them outwards at full strength.
+pub fn shifting_surface_factor(div_r: f64, dim: usize) -> f64 {
+    let (t, d) = if dim == 2 { (1.5, 2.0) } else { (2.75, 3.0) };
+    if div_r < t {
+        0.0
     } else {
-        2.75
+        (div_r - t) / (d - t)
     }
 }
 
 /// Fickian particle shifting (Lind et al. 2012, J. Comput. Phys. 231, 1499, eq. 9, with the
 /// diffusivity of Skillen et al. 2013, Comput. Methods Appl. Mech. Eng. 265, 163):
-/// delta r_i = -D grad C_i, D = A h |v_i| dt, where C_i = sum_j V_j W_ij is the particle
-/// concentration and grad C_i = sum_j V_j grad_i W_ij. It moves a particle from where its
-/// neighbours crowd towards where they are sparse, by a distance that scales with how far it
-/// travels in the step. `a_h` is A h (m), `speed` |v_i| (m/s), `dt` (s).
+/// delta r_i = -D f_s grad C_i, D = A h |v_i| dt, where C_i = sum_j V_j W_ij is the particle
+/// concentration, grad C_i = sum_j V_j grad_i W_ij and f_s the free-surface factor
+/// ([`shifting_surface_factor`], taken into `grad_c` by the caller). It moves a particle from
+/// where its neighbours crowd towards where they are sparse, by a distance that scales with
+/// how far it travels in the step, and at most `max_len` (DualSPHysics's recommended 0.1 dx
+/// a step). `a_h` is A h (m), `speed` |v_i| (m/s), `dt` (s).
 #[inline(always)]
 pub fn fickian_shift<const D: usize>(
     a_h: f64,
     speed: f64,
     dt: f64,
     grad_c: &nalgebra::SVector<f64, D>,
+    max_len: f64,
 ) -> nalgebra::SVector<f64, D> {
-    grad_c * (-a_h * speed * dt)
+    let s = grad_c * (-a_h * speed * dt);
+    let len = s.norm();
+    if len > max_len {
+        s * (max_len / len)
+    } else {
+        s
+    }
 }
 
 /// a . b summed from the first component on (the order nalgebra's `dot` takes for short

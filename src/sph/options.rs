@@ -80,7 +80,8 @@ pub struct SolverOptions {
     /// particle shifting (Lind et al. 2012, J. Comput. Phys. 231, 1499): each step every liquid
     /// particle away from the free surface also moves by -A h |v| dt grad C, C the particle
     /// concentration sum_j V_j W_ij over the liquid and the fixed wall particles (Skillen et al.
-    /// 2013's diffusivity). The value is A (dimensionless, in [0, 6]; 2 is DualSPHysics's);
+    /// 2013's diffusivity), faded in below the free surface and at most 0.1 dx a step, as
+    /// DualSPHysics does. The value is A (dimensionless, in [0, 6]; 2 is DualSPHysics's);
     /// unset or 0: no shifting (the default), and left out of a search's fingerprint
     #[serde(skip_serializing_if = "Option::is_none")]
     pub shifting: Option<f64>,

@@ -15,6 +15,7 @@ impl<const D: usize> Simulation<D> {
         let t0 = std::time::Instant::now();
         let dt = self.dt;
         let rate = self.params.density == DensityMethod::Rate;
+        let max_shift = self.max_shift();
         {
             let p = &mut self.particles;
             let acc = &self.acc;
@@ -39,7 +40,7 @@ impl<const D: usize> Simulation<D> {
                         *v += acc[i] * (0.5 * dt);
                         *x += *v * dt;
                         // the particle shift, where the run shifts (zero length otherwise)
-                        let shift = Self::shift_of(shift_grad, a_h, i, v.norm(), dt);
+                        let shift = Self::shift_of(shift_grad, a_h, max_shift, i, v.norm(), dt);
                         if !shift_grad.is_empty() {
                             *x += shift;
                         }

@@ -6,8 +6,9 @@
 //! liquid and the fixed wall particles (so that a particle next to a wall of particles is not
 //! pulled into it), V_j = m_j/rho_j, and their symmetry images. Particles at or next to the free
 //! surface, where the support is cut and grad C points into the liquid, are not shifted: those
-//! whose position divergence div r_i = -sum_j V_j r_ij . grad_i W_ij falls below
-//! [`equations::shifting_surface_threshold`] (D in the bulk). Repulsive particles and
+//! whose position divergence div r_i = -sum_j V_j r_ij . grad_i W_ij (D in the bulk) falls
+//! below DualSPHysics's threshold, and the shift fades in linearly above it
+//! ([`equations::shifting_surface_factor`]); no shift is longer than 0.1 dx a step. Repulsive particles and
 //! reflective planes do not count (a particle next to a reflective plane has a cut support and
 //! a divergence near D/2, so it is not shifted). The hydrodynamic variables are not corrected
 //! for the shift (Lind's Taylor correction), as in DualSPHysics: the shift is a small fraction
@@ -131,9 +132,10 @@ impl<S: Shape, const D: usize> SlabLoop for ShiftLoop<'_, S, D> {
 }
 
 impl<const D: usize> Simulation<D> {
-    /// The concentration gradients grad C of the liquid particles into `shift_grad` when the
-    /// run shifts particles (zero at the free surface and for walls; otherwise `shift_grad`
-    /// stays empty), from the current positions and predicted densities.
+    /// The concentration gradients grad C of the liquid particles times their free-surface
+    /// factor into `shift_grad` when the run shifts particles (zero at the free surface and for
+    /// walls; otherwise `shift_grad` stays empty), from the current positions and predicted
+    /// densities.
     pub(super) fn shifting_gradients<S: Shape>(&mut self) {
         if self.params.shifting <= 0.0 {
             self.shift_grad.clear();
@@ -169,30 +171,38 @@ impl<const D: usize> Simulation<D> {
                 first,
             );
         }
-        let threshold = equations::shifting_surface_threshold(D);
         let kind = &p.kind;
         g.par_iter_mut()
             .zip(d.par_iter())
             .enumerate()
             .with_min_len(1024)
             .for_each(|(i, (g, d))| {
-                if kind[i] != Kind::Fluid || *d < threshold {
-                    *g = SVector::zeros();
-                }
+                *g *= if kind[i] == Kind::Fluid {
+                    equations::shifting_surface_factor(*d, D)
+                } else {
+                    0.0
+                };
             });
     }
 
-    /// The shift of particle `i` in a step of `dt` moving at `speed` (zero without shifting).
+    /// The longest shift of one step (m): DualSPHysics's recommended 0.1 dx.
+    pub(super) fn max_shift(&self) -> f64 {
+        0.1 * self.params.dx
+    }
+
+    /// The shift of particle `i` in a step of `dt` moving at `speed`, at most `max_len` long
+    /// (zero without shifting).
     #[inline(always)]
     pub(super) fn shift_of(
         shift_grad: &[SVector<f64, D>],
         a_h: f64,
+        max_len: f64,
         i: usize,
         speed: f64,
         dt: f64,
     ) -> SVector<f64, D> {
         match shift_grad.get(i) {
-            Some(g) => equations::fickian_shift(a_h, speed, dt, g),
+            Some(g) => equations::fickian_shift(a_h, speed, dt, g, max_len),
             None => SVector::zeros(),
         }
     }
@@ -285,6 +295,23 @@ mod tests {
         assert!(bulk > 40 && surface > 40, "{bulk} {surface}");
     }
 
+    /// The shift fades in linearly from the free-surface threshold of the position divergence
+    /// to its bulk value D, and no shift is longer than its cap.
+    #[test]
+    fn the_shift_fades_in_below_the_surface_and_is_capped() {
+        let f = equations::shifting_surface_factor;
+        assert_eq!(f(1.49, 2), 0.0);
+        assert!((f(1.75, 2) - 0.5).abs() < 1e-12 && (f(2.0, 2) - 1.0).abs() < 1e-12);
+        assert_eq!(f(2.7, 3), 0.0);
+        assert!((f(2.875, 3) - 0.5).abs() < 1e-12 && (f(3.0, 3) - 1.0).abs() < 1e-12);
+        let g = SVector::<f64, 2>::new(3.0e4, -4.0e4);
+        let s = equations::fickian_shift(0.024, 1.0, 1e-4, &g, 1e-3);
+        assert!((s.norm() - 1e-3).abs() < 1e-15, "{s:?}");
+        assert!((s.normalize() + g.normalize()).norm() < 1e-12, "{s:?}");
+        let small = equations::fickian_shift(0.024, 1.0, 1e-4, &g, 1.0);
+        assert!((small - g * (-0.024e-4)).norm() < 1e-15, "{small:?}");
+    }
+
     /// A particle pushed towards a neighbour (0.3 dx) is shifted back, against the push, and
     /// its neighbours away from it; a step moves it by -A h |v| dt grad C besides v dt.
     #[test]
@@ -298,7 +325,8 @@ mod tests {
             .unwrap();
         let push = SVector::<f64, 2>::from(by);
         let g = sim.shift_grad[i];
-        let shift = Simulation::<2>::shift_of(&sim.shift_grad, 2.0 * sim.kernel.h(), i, 1.0, 1e-4);
+        let shift =
+            Simulation::<2>::shift_of(&sim.shift_grad, 2.0 * sim.kernel.h(), 1.0, i, 1.0, 1e-4);
         assert!(
             shift.dot(&push) < -0.9 * shift.norm() * push.norm(),
             "{shift:?} {g:?}"
@@ -307,7 +335,7 @@ mod tests {
         let j = (0..p.len())
             .find(|&j| (p.pos[j] - SVector::<f64, 2>::new(0.115, 0.055)).norm() < 1e-9)
             .unwrap();
-        let sj = Simulation::<2>::shift_of(&sim.shift_grad, 1.0, j, 1.0, 1.0);
+        let sj = Simulation::<2>::shift_of(&sim.shift_grad, 1.0, 1.0, j, 1.0, 1.0);
         assert!(sj[0] > 0.0, "{sj:?}");
         // the step applies it: a particle at rest in a block at rest is moved by gravity's
         // first kick and by the shift only
@@ -323,7 +351,8 @@ mod tests {
             .find(|&k| moved.particles.id[k] == id)
             .unwrap();
         let v = acc[i] * (0.5 * dt);
-        let want = x0[i] + v * dt + equations::fickian_shift(a_h, v.norm(), dt, &grads[i]);
+        let max_len = moved.max_shift();
+        let want = x0[i] + v * dt + equations::fickian_shift(a_h, v.norm(), dt, &grads[i], max_len);
         assert!(
             (moved.particles.pos[k] - want).norm() < 1e-15,
             "{:?} against {want:?}",
