@@ -2,7 +2,7 @@
 //! added to both sides.
 
 use super::pair::{Packer, PairConsts, PairTerms, Partner};
-use super::slabs::{phases, run_tasks, F64Loop, MixedLoop};
+use super::slabs::{phases, run_phases, run_tasks, F64Loop, MixedLoop};
 use super::{DensityMethod, Diffusion, Plane, Precision, Simulation};
 use crate::sph::kernel::{by_shape, Shape};
 use crate::sph::neighbours::CellGrid;
@@ -325,16 +325,7 @@ impl<const D: usize> Simulation<D> {
                 support2: support * support,
                 repulsive: self.has_repulsive,
             };
-            for (phase, tasks, first) in phases(&self.lists) {
-                run_tasks(
-                    &lp,
-                    phase,
-                    0,
-                    tasks,
-                    (&mut acc[first..], &mut drho[first..]),
-                    first,
-                );
-            }
+            run_phases(&lp, acc, drho);
             acc.par_iter_mut()
                 .enumerate()
                 .with_min_len(4096)

@@ -10,7 +10,7 @@
 //! neighbours on one side only: spray, a drop) the gradient is taken as zero, so its pairs get
 //! Molteni and Colagrossi's term.
 
-use super::slabs::{phases, run_tasks, SlabLoop};
+use super::slabs::{run_phases, SlabLoop};
 use super::{DensityMethod, Diffusion, Plane, Simulation};
 use crate::sph::kernel::{Kernel, Shape};
 use crate::sph::pair_lists::PairLists;
@@ -148,16 +148,7 @@ impl<const D: usize> Simulation<D> {
             shape: std::marker::PhantomData,
         };
         let (l, g) = (&mut self.grad_l, &mut self.grad_rho);
-        for (phase, tasks, first) in phases(&self.lists) {
-            run_tasks(
-                &lp,
-                phase,
-                0,
-                tasks,
-                (&mut l[first..], &mut g[first..]),
-                first,
-            );
-        }
+        run_phases(&lp, l, g);
         let kind = &p.kind;
         g.par_iter_mut()
             .zip(l.par_iter())

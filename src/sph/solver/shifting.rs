@@ -17,7 +17,7 @@
 //! grad C and div r are one pass over the force loop's pair lists at the positions the forces
 //! are computed at (the end of the step); the next step's drift applies the shift.
 
-use super::slabs::{phases, run_tasks, SlabLoop};
+use super::slabs::{run_phases, SlabLoop};
 use super::Simulation;
 use crate::sph::equations;
 use crate::sph::kernel::{Kernel, Shape};
@@ -161,16 +161,7 @@ impl<const D: usize> Simulation<D> {
             shape: std::marker::PhantomData,
         };
         let (g, d) = (&mut self.shift_grad, &mut self.shift_div);
-        for (phase, tasks, first) in phases(&self.lists) {
-            run_tasks(
-                &lp,
-                phase,
-                0,
-                tasks,
-                (&mut g[first..], &mut d[first..]),
-                first,
-            );
-        }
+        run_phases(&lp, g, d);
         let kind = &p.kind;
         g.par_iter_mut()
             .zip(d.par_iter())

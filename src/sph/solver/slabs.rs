@@ -65,6 +65,24 @@ pub(super) fn phases(lists: &PairLists) -> impl Iterator<Item = (usize, usize, u
     })
 }
 
+/// Both phases of a slab loop whose tasks write two per-particle arrays `a` and `b` (the
+/// whole particle range; each phase gets them from its first particle on).
+pub(super) fn run_phases<A: Send, B: Send, Lp>(lp: &Lp, a: &mut [A], b: &mut [B])
+where
+    Lp: for<'o> SlabLoop<Out<'o> = (&'o mut [A], &'o mut [B])>,
+{
+    for (phase, tasks, first) in phases(lp.lists()) {
+        run_tasks(
+            lp,
+            phase,
+            0,
+            tasks,
+            (&mut a[first..], &mut b[first..]),
+            first,
+        );
+    }
+}
+
 /// Slab tasks t0..t1 of a phase (task t is slab phase + 2t); `out` holds the particles from
 /// index `base` to the end of the last task's slab pair.
 pub(super) fn run_tasks<Lp: SlabLoop>(
