@@ -417,3 +417,59 @@ fn nelder_mead_first_simplex_beyond_its_share_does_not_panic() {
         .count();
     assert_eq!(ran, 4, "budget 4");
 }
+
+/// `verify_other_counts` verifies the best candidate of another baffle count besides the top
+/// one, after the comparison designs; a finished search resumed with it runs only that
+/// verification and ends with the rows a fresh run writes (wall times aside).
+#[test]
+fn other_counts_are_verified_and_a_resume_adds_only_them() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = search_text("")
+        .replace("verify_top = 2", "verify_top = 1")
+        // a seed whose four candidates hold both counts of the space
+        .replace("seed = 3", "seed = 2")
+        .replace(
+            "name = \"tiny\"\nbase",
+            "name = \"tiny\"\ncompare = [\"cmp.toml\"]\nbase",
+        );
+    let file = setup(dir.path(), &text);
+    let cmp = format!("{BASE}[baffles]\ncount = 1\nheight = 0.07\nthickness = 0.02\n")
+        .replace("name = \"tiny\"", "name = \"one-baffle\"");
+    std::fs::write(dir.path().join("cmp.toml"), cmp).unwrap();
+    let out = dir.path().join("one");
+    assert!(quiet_search(&file, &out, &[]).success());
+    let before = rows(&out.join("evaluations.csv"));
+    let more = text.replace("verify_top = 1", "verify_top = 1\nverify_other_counts = 1");
+    std::fs::write(&file, &more).unwrap();
+    assert!(quiet_search(&file, &out, &["--resume"]).success());
+    let resumed = rows(&out.join("evaluations.csv"));
+    let fresh_out = dir.path().join("fresh");
+    assert!(quiet_search(&file, &fresh_out, &[]).success());
+    let fresh = rows(&fresh_out.join("evaluations.csv"));
+    let wall = col("wall_seconds");
+    let strip = |rs: &[Vec<String>]| -> Vec<Vec<String>> {
+        rs.iter()
+            .map(|r| {
+                let mut r = r.clone();
+                r[wall].clear();
+                r
+            })
+            .collect()
+    };
+    assert_eq!(resumed.len(), before.len() + 1, "one more verification");
+    assert_eq!(strip(&resumed[..before.len()]), strip(&before));
+    assert_eq!(strip(&resumed), strip(&fresh));
+    // the new row is the last, a verified candidate of the other count
+    let verified: Vec<&Vec<String>> = resumed
+        .iter()
+        .filter(|r| r[1] == "verification" && r[2].starts_with("verify-"))
+        .collect();
+    assert_eq!(verified.len(), 2, "{verified:?}");
+    assert_eq!(verified[1], resumed.last().unwrap());
+    assert_ne!(
+        verified[0][col("realised_count")],
+        verified[1][col("realised_count")]
+    );
+    let report = std::fs::read_to_string(fresh_out.join("report.md")).unwrap();
+    assert!(report.contains("best of another baffle count"), "{report}");
+}

@@ -202,6 +202,13 @@ pub struct SearchFile {
     /// how many of the best candidates are re-run at the verification resolution; default 3
     #[serde(default = "default_top")]
     pub verify_top: usize,
+    /// also verify the best candidate of this many other baffle counts (counts, as the
+    /// verification builds them, not among the `verify_top` ones), in screening order, so the
+    /// verification compares layouts and not only spacings of one; default 0. Left out of the
+    /// fingerprint: it changes only which designs are verified, and the rows of a resumed
+    /// search are keyed by design, so a finished search can be resumed to verify more
+    #[serde(default, skip_serializing)]
+    pub verify_other_counts: usize,
     /// particle swarm: start the first swarm from the comparison designs that lie in the space
     /// (the rest random); default false
     #[serde(default)]

@@ -225,7 +225,10 @@ fn job(design: Design, role: &str, capture: bool) -> evaluator::Job {
 
 /// What the verification at the finer resolution found.
 struct Verification {
-    /// (screening row, verification row) of the top candidates, best first
+    /// how many of `verified` are the top candidates
+    top: usize,
+    /// (screening row, verification row) of the top candidates, best first, then of the best
+    /// candidates of other baffle counts
     verified: Vec<(usize, usize)>,
     /// (screening row, verification row) of the comparison designs
     compare: Vec<(usize, usize)>,
@@ -239,20 +242,20 @@ struct Verification {
 
 /// The designs to verify: the top `verify_top` *distinct* candidates at the verification dx
 /// (candidates that realise alike there, spacings a few per cent apart snapping to one 3D
-/// geometry, are one verification), each repaired to what that dx builds, with its note.
-fn verification_set(ev: &Evaluator, ranked: &[usize]) -> Vec<(usize, Design, Option<String>)> {
+/// geometry, are one verification), then the best candidate of each of `verify_other_counts`
+/// further baffle counts (as built at the verification dx), each repaired to what that dx
+/// builds, with its note; and how many of them are the top ones.
+fn verification_set(
+    ev: &Evaluator,
+    ranked: &[usize],
+) -> (Vec<(usize, Design, Option<String>)>, usize) {
     let (search, base) = (ev.search, ev.base);
-    let mut seen = std::collections::HashSet::new();
-    let mut set = Vec::new();
-    for &i in ranked {
-        if set.len() >= search.verify_top {
-            break;
-        }
+    let at_verification = |i: usize| {
         let name = format!("verify-{}", ev.rows[i].design);
         let d = candidate_design(base, &ev.rows[i].vars, search.verification, &name);
         // the verification dx may not resolve what the screening built (a plate of two layers
         // at a finer screening dx): the nearest buildable design is verified, and says so
-        let (d, note) = match evaluator::repair(&d, ev.cap()) {
+        match evaluator::repair(&d, ev.cap()) {
             Ok((r, notes)) if !notes.is_empty() => (
                 r,
                 Some(format!(
@@ -262,12 +265,33 @@ fn verification_set(ev: &Evaluator, ranked: &[usize]) -> Vec<(usize, Design, Opt
             ),
             Ok((r, _)) => (r, None),
             Err(_) => (d, None),
-        };
+        }
+    };
+    let mut seen = std::collections::HashSet::new();
+    let mut set = Vec::new();
+    for &i in ranked {
+        if set.len() >= search.verify_top {
+            break;
+        }
+        let (d, note) = at_verification(i);
         if seen.insert(evaluator::verification_key(&d)) {
             set.push((i, d, note));
         }
     }
-    set
+    let top = set.len();
+    let mut counts: std::collections::HashSet<usize> =
+        set.iter().map(|(_, d, _)| d.baffles.count).collect();
+    for &i in ranked {
+        if set.len() >= top + search.verify_other_counts {
+            break;
+        }
+        let (d, note) = at_verification(i);
+        if !counts.contains(&d.baffles.count) && seen.insert(evaluator::verification_key(&d)) {
+            counts.insert(d.baffles.count);
+            set.push((i, d, note));
+        }
+    }
+    (set, top)
 }
 
 /// Verify the top candidates, the no-baffle tank and the comparison designs at the
@@ -285,22 +309,29 @@ fn verify(
     let mut nb_v = nobaffle.clone();
     nb_v.resolution.dx = vres.dx;
     nb_v.resolution.dim = vres.dim;
-    let set = verification_set(ev, ranked);
+    let (set, top) = verification_set(ev, ranked);
     let screening_ref = ev.reference;
     ev.reference = None; // objectives are computed once the verification reference is known
     let mut jobs = vec![job(nb_v, "verification", false)];
-    for (_, d, note) in &set {
+    let candidate_job = |(_, d, note): &(usize, Design, Option<String>)| {
         // a fresh run keeps its peak snapshot until the best is known (a run reused from an
         // interrupted search has none: the best one is re-run below to take it)
         let fresh = !ev.is_cached(d, "verification");
         let mut j = job(d.clone(), "verification", fresh);
         j.note = note.clone();
-        jobs.push(j);
-    }
+        j
+    };
+    jobs.extend(set[..top].iter().map(candidate_job));
     for c in compare {
         jobs.push(job(at_resolution(c, base, vres), "verification", false));
     }
+    // the other counts after the comparison designs, so that a finished search resumed with
+    // more of them keeps its rows where a fresh run puts them
+    jobs.extend(set[top..].iter().map(candidate_job));
     let mut done = ev.eval_batch(jobs).map_err(stop)?;
+    let nc = compare.len();
+    // the candidates' results in the order of `set`
+    let cand: Vec<usize> = (1..=top).chain(top + 1 + nc..done.len()).collect();
     let iv0 = done[0].0;
     ev.reference = Some(evaluator::Figures::reference(
         &ev.rows[iv0],
@@ -310,20 +341,19 @@ fn verify(
     for d in &done {
         ev.report_progress(d.0);
     }
-    let n = set.len();
     let verified: Vec<(usize, usize)> = set
         .iter()
-        .zip(&done[1..=n])
-        .map(|(s, d)| (s.0, d.0))
+        .zip(&cand)
+        .map(|(s, &k)| (s.0, done[k].0))
         .collect();
-    let mut snapshots: Vec<Option<Vec<u8>>> = done[1..=n]
-        .iter_mut()
-        .map(|d| d.1.take().and_then(|m| m.snapshot))
+    let mut snapshots: Vec<Option<Vec<u8>>> = cand
+        .iter()
+        .map(|&k| done[k].1.take().and_then(|m| m.snapshot))
         .collect();
     let compare_verified: Vec<(usize, usize)> = refs
         .compare
         .iter()
-        .zip(&done[n + 1..])
+        .zip(&done[top + 1..top + 1 + nc])
         .map(|(&c, d)| (c, d.0))
         .collect();
     ev.reference = screening_ref;
@@ -344,14 +374,15 @@ fn verify(
             .map_err(stop)?;
         best_vtk = out.and_then(|o| o.snapshot);
     }
-    let order_held = (verified.len() >= 2).then(|| {
-        let vobj: Vec<f64> = verified
+    let order_held = (top >= 2).then(|| {
+        let vobj: Vec<f64> = verified[..top]
             .iter()
             .map(|&(_, iv)| ev.rows[iv].objective)
             .collect();
         vobj.windows(2).all(|w| w[0] <= w[1])
     });
     Ok(Verification {
+        top,
         verified,
         compare: compare_verified,
         best,
@@ -420,7 +451,7 @@ pub fn run_search_with(
     let previous = previous_rows(out, opts.resume, &key, opts.quiet)?;
     std::fs::create_dir_all(out).map_err(|e| SearchError::Io(format!("{}: {e}", out.display())))?;
     let sj = out.join("search.json");
-    let record = serde_json::json!({ "fingerprint": key, "measurement": MEASUREMENT, "file": path.display().to_string(), "search": &search });
+    let record = serde_json::json!({ "fingerprint": key, "measurement": MEASUREMENT, "file": path.display().to_string(), "search": &search, "verify_other_counts": search.verify_other_counts });
     crate::io::atomic::write_json(&sj, &record)
         .map_err(|e| SearchError::Io(format!("{}: {e}", sj.display())))?;
     let mut ev = Evaluator::new(&search, &base, out, previous, opts.quiet);
@@ -474,6 +505,7 @@ pub fn run_search_with(
         best,
         ranked: &ranked,
         verified: &v.verified,
+        verified_top: v.top,
         compare_verified: &v.compare,
         order_held: v.order_held,
         best_verified: v.best,

@@ -1,9 +1,12 @@
 //! `report.md` of a search with its figures (H/L curves, Pareto front).
 
-use super::file::SearchFile;
+use super::evaluator::repair;
+use super::file::{Res, SearchFile};
 use super::rows::{load_series, Row};
 use crate::io::atomic::write_atomic;
 use crate::io::plot::{self, Series};
+use crate::tank::design::Mount;
+use crate::tank::generator::{realised, Realised};
 use std::fmt::Write;
 use std::path::Path;
 
@@ -22,6 +25,8 @@ pub(super) struct ReportInput<'a> {
     pub ranked: &'a [usize],
     /// (screening, verification) rows of the verified candidates
     pub verified: &'a [(usize, usize)],
+    /// how many of them are the top candidates (the rest: the best of other baffle counts)
+    pub verified_top: usize,
     /// (screening, verification) rows of the comparison designs
     pub compare_verified: &'a [(usize, usize)],
     /// whether verification kept the order
@@ -436,6 +441,14 @@ fn verification(s: &mut String, search: &SearchFile, x: &ReportInput, accel_grav
             );
         }
     }
+    if verified.len() > x.verified_top {
+        let _ = writeln!(
+            s,
+            "\nThe last {} verified candidate(s): the best of another baffle count each (`verify_other_counts`), beside the top {}.",
+            verified.len() - x.verified_top,
+            x.verified_top
+        );
+    }
     let pairs: Vec<(f64, f64)> = verified
         .iter()
         .chain(compare_verified)
@@ -518,6 +531,150 @@ fn tilt_floor(r: &Row, accel: f64, gravity: f64) -> Option<(f64, bool)> {
     Some((h / g.length, holds))
 }
 
+/// The tallest solid floor plates of thickness `thickness` that `n` equally spaced baffles can
+/// have at the resolution `res` within the volume `limit` (m^3), as the generator realises them
+/// (heights in whole rows of dx from the tank height down); None when not even one row fits.
+fn tallest_under_cap(
+    base: &crate::tank::design::Design,
+    n: usize,
+    thickness: f64,
+    res: Res,
+    limit: f64,
+) -> Option<Realised> {
+    let mut d = base.clone();
+    d.resolution.dx = res.dx;
+    d.resolution.dim = res.dim;
+    let b = &mut d.baffles;
+    b.count = n;
+    b.positions.clear();
+    b.spacing = 1.0;
+    b.mount = Mount::Floor;
+    b.thickness = thickness;
+    b.holes = 0;
+    b.hole_rows = 1;
+    let rows = (d.tank.height / res.dx + 1e-9).floor() as usize;
+    (1..=rows).rev().find_map(|k| {
+        d.baffles.height = k as f64 * res.dx;
+        let (r, _) = repair(&d, None).ok()?;
+        let g = realised(&r).ok()?;
+        (g.baffle_x.len() == n && g.baffle_volume_m3 <= limit).then_some(g)
+    })
+}
+
+/// The longest compartment of a realised tank (m): the spans between the walls and the
+/// plates' faces.
+fn longest_compartment(g: &Realised) -> f64 {
+    let mut xs = g.baffle_x.clone();
+    xs.sort_by(f64::total_cmp);
+    let half = 0.5 * g.baffle_thickness;
+    let mut left = 0.0_f64;
+    let mut longest = 0.0_f64;
+    for x in xs {
+        longest = longest.max(x - half - left);
+        left = x + half;
+    }
+    longest.max(g.length - left)
+}
+
+/// What the volume cap allows at the verification resolution, count by count: the tallest
+/// equally spaced solid floor plates of the thinnest thickness of the space inside the cap,
+/// and the steady tilt of their longest compartment. Held at the felt acceleration a, a closed
+/// compartment of length l settles at slope a/g about the rest depth h0, so its downstream end
+/// stands at h0 + (a/g) l/2; the longest compartment's (equal spacing makes it as short as it
+/// can be) is a floor for the peak read anywhere in the tank while the plates stand above it.
+/// The step's overshoot column is an estimate (an undamped linear oscillator under a step
+/// reaches twice its static rise), not a bound.
+fn cap_bounds(
+    s: &mut String,
+    search: &SearchFile,
+    base: &crate::tank::design::Design,
+    x: &ReportInput,
+) {
+    let Some(limit) = search.objective.volume_cap else {
+        return;
+    };
+    let vres = search.verification;
+    let (n_lo, n_hi) = search.space.count.bounds();
+    let (t_lo, _) = search.space.thickness.bounds();
+    let (a, gravity) = (base.excitation.acceleration, base.excitation.gravity);
+    let _ = writeln!(
+        s,
+        "\n### What the volume cap allows at the verification dx\n\nThe tallest solid floor plates of the space's thinnest thickness ({:.1} mm) that n equally spaced baffles can have inside the cap ({limit:.3e} m^3) as the verification builds them ({}D, dx = {} m), and the steady tilt of their longest compartment: held at a = {a} m/s^2, a closed compartment of length l settles at slope a/g about the rest depth h0, so its downstream end stands at h0 + (a/g) l/2, a floor for the peak read anywhere in the tank while the plates stand above it (equal spacing makes the longest compartment as short as it can be). The last column is an estimate, not a bound: an undamped oscillator under a step overshoots to twice its static rise.\n",
+        1e3 * t_lo,
+        vres.dim,
+        vres.dx
+    );
+    let _ = writeln!(s, "| n | plates: thickness x height (mm) | volume (m^3) | longest compartment (mm) | its tilted end (mm) | closed | floor: that end / L | twice the rise: end / L |");
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|");
+    let mut lowest: Option<(f64, usize)> = None;
+    for n in (n_lo.round() as usize)..=(n_hi.round() as usize) {
+        let Some(g) = tallest_under_cap(base, n, t_lo, vres, limit) else {
+            let _ = writeln!(s, "| {n} | not one row inside the cap ||||||| ");
+            continue;
+        };
+        let l = longest_compartment(&g);
+        let rise = a / gravity * 0.5 * l;
+        let end = g.fill_height + rise;
+        let closed = n == 0 || g.baffle_height > end;
+        let floor = end / g.length;
+        if closed && lowest.is_none_or(|(f, _)| floor < f) {
+            lowest = Some((floor, n));
+        }
+        let _ = writeln!(
+            s,
+            "| {n} | {} | {:.3e} | {:.0} | {:.1} | {} | {} | {} |",
+            if n == 0 {
+                "-".to_string()
+            } else {
+                format!(
+                    "{:.1} x {:.1}",
+                    1e3 * g.baffle_thickness,
+                    1e3 * g.baffle_height
+                )
+            },
+            g.baffle_volume_m3,
+            1e3 * l,
+            1e3 * end,
+            if closed { "yes" } else { "no: overtopped" },
+            if closed {
+                format!("{floor:.4}")
+            } else {
+                "-".into()
+            },
+            if closed {
+                format!("{:.4}", (end + rise) / g.length)
+            } else {
+                "-".into()
+            },
+        );
+    }
+    if let Some((floor, n)) = lowest {
+        let _ = write!(
+            s,
+            "\nThe lowest floor of a closed layout inside the cap: {floor:.4} (n = {n})"
+        );
+        for &(c, cv) in x.compare_verified {
+            let p = x.rows[cv].peak_h_over_l;
+            if x.rows[cv].status == "ok" && p > 0.0 {
+                let _ = write!(
+                    s,
+                    "; {:+.1} % against `{}`'s verified peak H/L {p:.4}",
+                    100.0 * (floor / p - 1.0),
+                    x.rows[c].design
+                );
+            }
+        }
+        if let Some((_, bv)) = x.best_verified {
+            let _ = write!(
+                s,
+                "; the best verified design reaches {:.4} (peak surface / L {:.4})",
+                x.rows[bv].peak_h_over_l, x.rows[bv].peak_surface_over_l
+            );
+        }
+        let _ = writeln!(s, ".");
+    }
+}
+
 /// Sketches of the best verified design and of the comparison designs (verification stage).
 fn sketches(
     out: &Path,
@@ -559,6 +716,7 @@ pub(super) fn write_report(
     convergence(out, &mut s, search, x.rows)?;
     ranking(&mut s, x);
     verification(&mut s, search, x, accel_gravity);
+    cap_bounds(&mut s, search, base, x);
     sketches(out, &mut s, search, x, tank_width)?;
     let _ = writeln!(s, "\nFiles: `evaluations.csv` (every evaluation), `pareto.csv`, `best.toml` (run it with `sloshing-opt eval best.toml`), `best.vtk` (open in ParaView, colour by `pressure` or `velocity`, threshold `id`), `runs/NNNN.csv` (time series of row NNNN).");
     let p = out.join("report.md");
@@ -569,7 +727,6 @@ pub(super) fn write_report(
 mod tests {
     use super::*;
     use crate::tank::design::Design;
-    use crate::tank::generator::realised;
 
     fn row_of(baffles: &str) -> Row {
         let d = Design::from_toml(
@@ -582,6 +739,37 @@ mod tests {
             geometry: Some(g),
             ..Row::example()
         }
+    }
+
+    /// Inside the seed's volume at the verification dx (4.77e-4 m^3, 3D, 5 mm: plates of two
+    /// layers, 10 mm, across the 0.3 m width) n plates stand at most floor(V / (n t W dx)) rows
+    /// tall: 3 x 50 mm and 4 x 35 mm; a cap below one row of one plate allows none. Three
+    /// equally spaced plates leave end compartments of L/4 - t/2 and inner ones of L/4 - t.
+    #[test]
+    fn the_cap_table_builds_the_tallest_plates_that_fit() {
+        let d = Design::from_toml(
+            "[tank]\nlength = 0.37\nheight = 0.14\nwidth = 0.30\nfill = 0.25\n[excitation]\nacceleration = 1.6\nduration = 1.0\nend_time = 1.0\n[resolution]\ndx = 0.005\ndim = 3\n",
+            "t.toml",
+        )
+        .unwrap();
+        let res = Res { dx: 0.005, dim: 3 };
+        let h = |n| {
+            tallest_under_cap(&d, n, 0.0075, res, 4.77e-4)
+                .map(|g| (g.baffle_height, g.baffle_thickness, g.baffle_volume_m3))
+        };
+        for (n, want) in [(3, 0.050), (4, 0.035)] {
+            let (height, t, v) = h(n).unwrap();
+            assert!((height - want).abs() < 1e-9, "{n} plates: {height} m");
+            assert!((t - 0.01).abs() < 1e-9 && v <= 4.77e-4, "{t} {v}");
+            // one row more would not fit
+            assert!(n as f64 * t * (height + 0.005) * 0.3 > 4.77e-4);
+        }
+        assert!(tallest_under_cap(&d, 2, 0.0075, res, 1e-6).is_none());
+        let g = h(3).map(|_| tallest_under_cap(&d, 3, 0.0075, res, 4.77e-4).unwrap());
+        let l = longest_compartment(&g.unwrap());
+        assert!((l - (0.37 / 4.0 - 0.005)).abs() < 0.005 + 1e-9, "{l}");
+        let none = tallest_under_cap(&d, 0, 0.0075, res, 4.77e-4).unwrap();
+        assert!((longest_compartment(&none) - 0.37).abs() < 1e-9);
     }
 
     /// The floor is the steady tilt of the last compartment: three equally spaced plates leave
