@@ -243,7 +243,7 @@ struct Verification {
 /// The designs to verify: the top `verify_top` *distinct* candidates at the verification dx
 /// (candidates that realise alike there, spacings a few per cent apart snapping to one 3D
 /// geometry, are one verification), then the best candidate of each of `verify_other_counts`
-/// further baffle counts (as built at the verification dx), each repaired to what that dx
+/// further baffle counts (as built at the verification dx, at least one), each repaired to what that dx
 /// builds, with its note; and how many of them are the top ones.
 fn verification_set(
     ev: &Evaluator,
@@ -286,7 +286,9 @@ fn verification_set(
             break;
         }
         let (d, note) = at_verification(i);
-        if !counts.contains(&d.baffles.count) && seen.insert(evaluator::verification_key(&d)) {
+        // no baffle at all is the reference's design, verified already
+        let other = d.baffles.count > 0 && !counts.contains(&d.baffles.count);
+        if other && seen.insert(evaluator::verification_key(&d)) {
             counts.insert(d.baffles.count);
             set.push((i, d, note));
         }

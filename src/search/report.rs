@@ -444,9 +444,9 @@ fn verification(s: &mut String, search: &SearchFile, x: &ReportInput, accel_grav
     if verified.len() > x.verified_top {
         let _ = writeln!(
             s,
-            "\nThe last {} verified candidate(s): the best of another baffle count each (`verify_other_counts`), beside the top {}.",
-            verified.len() - x.verified_top,
-            x.verified_top
+            "\nThe verified candidates after the first {}: the best of another baffle count each ({}, `verify_other_counts`).",
+            x.verified_top,
+            verified.len() - x.verified_top
         );
     }
     let pairs: Vec<(f64, f64)> = verified
