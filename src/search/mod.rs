@@ -243,8 +243,8 @@ struct Verification {
 /// The designs to verify: the top `verify_top` *distinct* candidates at the verification dx
 /// (candidates that realise alike there, spacings a few per cent apart snapping to one 3D
 /// geometry, are one verification), then the best candidate of each of `verify_other_counts`
-/// further baffle counts (as built at the verification dx, at least one), each repaired to what that dx
-/// builds, with its note; and how many of them are the top ones.
+/// further baffle counts (as built at the verification dx, at least one), each repaired to
+/// what that dx builds, with its note; and how many of them are the top ones.
 fn verification_set(
     ev: &Evaluator,
     ranked: &[usize],

@@ -520,15 +520,23 @@ fn tilt_floor(r: &Row, accel: f64, gravity: f64) -> Option<(f64, bool)> {
         return None;
     }
     let lc = g.length - (last + 0.5 * g.baffle_thickness);
-    let h = g.fill_height + accel / gravity * 0.5 * lc;
+    let rise = tilt_rise(accel, gravity, lc);
+    let h = g.fill_height + rise;
     // the compartment holds its liquid only if the plate reaches above that surface (floor
     // plates) or dips below the rest level (hanging plates)
     let holds = if g.baffle_bottom > 0.0 {
-        g.baffle_bottom < g.fill_height - accel / gravity * 0.5 * lc
+        g.baffle_bottom < g.fill_height - rise
     } else {
         g.baffle_height > h
     };
     Some((h / g.length, holds))
+}
+
+/// The steady tilt's rise at the downstream end of a closed compartment of length `l` (m) held
+/// at the felt acceleration `accel`: the surface settles at slope a/g about the rest depth, so
+/// its ends stand (a/g) l/2 above and below it.
+fn tilt_rise(accel: f64, gravity: f64, l: f64) -> f64 {
+    accel / gravity * 0.5 * l
 }
 
 /// The tallest solid floor plates of thickness `thickness` that `n` equally spaced baffles can
@@ -613,7 +621,7 @@ fn cap_bounds(
             continue;
         };
         let l = longest_compartment(&g);
-        let rise = a / gravity * 0.5 * l;
+        let rise = tilt_rise(a, gravity, l);
         let end = g.fill_height + rise;
         let closed = n == 0 || g.baffle_height > end;
         let floor = end / g.length;
@@ -765,8 +773,8 @@ mod tests {
             assert!(n as f64 * t * (height + 0.005) * 0.3 > 4.77e-4);
         }
         assert!(tallest_under_cap(&d, 2, 0.0075, res, 1e-6).is_none());
-        let g = h(3).map(|_| tallest_under_cap(&d, 3, 0.0075, res, 4.77e-4).unwrap());
-        let l = longest_compartment(&g.unwrap());
+        let three = tallest_under_cap(&d, 3, 0.0075, res, 4.77e-4).unwrap();
+        let l = longest_compartment(&three);
         assert!((l - (0.37 / 4.0 - 0.005)).abs() < 0.005 + 1e-9, "{l}");
         let none = tallest_under_cap(&d, 0, 0.0075, res, 4.77e-4).unwrap();
         assert!((longest_compartment(&none) - 0.37).abs() < 1e-9);
