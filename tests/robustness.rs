@@ -589,6 +589,42 @@ fn resumed_progress_has_a_finite_eta() {
     );
 }
 
+/// The verification stage reports each of its runs as it is stored, counted against the
+/// stage's own runs with an ETA from their rate (not the candidates' budget, which says nothing
+/// about it), and the verified rows' objective lines carry no candidates' ETA.
+#[test]
+fn verification_progress_counts_its_own_runs() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    write(d, "base.toml", TANK);
+    write(d, "a.toml", &search_text(1, 3));
+    let o = run(&["search", "a.toml", "--out", "out"], d);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let err = stderr(&o);
+    let stage: Vec<&str> = err
+        .lines()
+        .filter(|l| l.starts_with("[verification "))
+        .collect();
+    // the no-baffle tank and the top candidate (verify_top = 1, no comparison designs)
+    assert_eq!(stage.len(), 2, "{err}");
+    for (k, l) in stage.iter().enumerate() {
+        assert!(l.starts_with(&format!("[verification {}/2]", k + 1)), "{l}");
+        let eta: f64 = l
+            .split("ETA ")
+            .nth(1)
+            .and_then(|t| t.trim_end_matches(" s").parse().ok())
+            .unwrap_or(f64::NAN);
+        assert!(eta.is_finite() && eta >= 0.0, "{l}");
+    }
+    assert!(stage[1].ends_with("ETA 0 s"), "{}", stage[1]);
+    let verified: Vec<&str> = err
+        .lines()
+        .filter(|l| l.contains("] verification "))
+        .collect();
+    assert!(!verified.is_empty(), "{err}");
+    assert!(verified.iter().all(|l| !l.contains("ETA")), "{verified:?}");
+}
+
 /// Every shipped scene prepares (none starts liquid behind its own walls or planes).
 #[test]
 fn shipped_scenes_prepare() {

@@ -288,6 +288,19 @@ pub struct Evaluator<'a> {
     /// simulations handed to the runner in this session, and finished runs taken from
     /// `pending/` (kept by an interrupted session)
     pub(super) runs: (usize, usize),
+    /// the verification stage's own progress while it runs (its objectives wait for its
+    /// no-baffle reference, and the candidates' budget says nothing about its runs)
+    pub(super) stage: Option<StageProgress>,
+}
+
+/// Progress of a stage that is not counted in candidates (the verification batch): the runs
+/// it hands out, how many of them are stored, and when it began (the ETA's rate).
+#[derive(Clone, Debug)]
+pub(super) struct StageProgress {
+    pub(super) name: &'static str,
+    pub(super) total: usize,
+    pub(super) stored: usize,
+    pub(super) started: Instant,
 }
 
 impl<'a> Evaluator<'a> {
@@ -333,6 +346,7 @@ impl<'a> Evaluator<'a> {
             note_prefix: None,
             runner: None,
             runs: (0, 0),
+            stage: None,
         }
     }
 
@@ -457,6 +471,14 @@ impl<'a> Evaluator<'a> {
                     tasks.push(task.clone());
                 }
             }
+        }
+        if let Some(st) = &mut self.stage {
+            // the rows this batch adds (each is stored once, as it finishes)
+            st.total = plans
+                .iter()
+                .filter(|p| p.cached.is_none() && p.same_as.is_none())
+                .count();
+            st.started = Instant::now();
         }
         let mut stored = Vec::with_capacity(plans.len());
         let mut runner = self.runner.take();
@@ -783,8 +805,39 @@ impl<'a> Evaluator<'a> {
         self.write_csv().map_err(EvalStop::Error)?;
         if self.reference.is_some() {
             self.report_progress(idx);
+        } else if self.stage.is_some() {
+            self.report_stage(idx);
         }
         Ok(idx)
+    }
+
+    /// One line for a run of a stage outside the candidates' count (objective not yet known):
+    /// `[verification k/m] row design: peak H/L, integrated sloshing (status), ETA`, the ETA
+    /// from this stage's runs so far.
+    fn report_stage(&mut self, idx: usize) {
+        let Some(st) = &mut self.stage else { return };
+        st.stored += 1;
+        let r = &self.rows[idx];
+        let el = st.started.elapsed().as_secs_f64();
+        let left = st.total.saturating_sub(st.stored) as f64;
+        let eta = el / st.stored.max(1) as f64 * left;
+        let line = format!(
+            "[{} {}/{}] row {} {}: peak H/L {:.4}, integrated sloshing {:.4} ({}), ETA {:.0} s",
+            st.name,
+            st.stored,
+            st.total,
+            idx,
+            r.design,
+            r.peak_h_over_l,
+            r.integrated_sloshing,
+            r.status,
+            eta
+        );
+        if let Some(b) = &self.bar {
+            b.println(line);
+        } else if !self.quiet {
+            eprintln!("{line}");
+        }
     }
 
     pub(super) fn report_progress(&self, idx: usize) {
@@ -801,12 +854,17 @@ impl<'a> Evaluator<'a> {
             b.set_position(self.candidates_done as u64);
             b.set_message(msg);
         } else if !self.quiet {
-            // the rate of this session's runs (candidates resumed from a file took no time)
-            let el = self.started.elapsed().as_secs_f64();
-            let left = self.search.budget.saturating_sub(self.candidates_done) as f64;
-            let eta = el / self.ran_session.max(1) as f64 * left;
+            // the rate of this session's runs (candidates resumed from a file took no time);
+            // a verified row is reported once its stage is done, with no candidates' ETA
+            let eta = if r.role == "verification" {
+                String::new()
+            } else {
+                let el = self.started.elapsed().as_secs_f64();
+                let left = self.search.budget.saturating_sub(self.candidates_done) as f64;
+                format!(", ETA {:.0} s", el / self.ran_session.max(1) as f64 * left)
+            };
             eprintln!(
-                "[{}/{}] {} {} {}: objective {:.4} ({}), {}, ETA {:.0} s",
+                "[{}/{}] {} {} {}: objective {:.4} ({}), {}{eta}",
                 self.candidates_done,
                 self.search.budget,
                 r.role,
@@ -815,7 +873,6 @@ impl<'a> Evaluator<'a> {
                 r.objective,
                 r.status,
                 msg,
-                eta
             );
         }
     }

@@ -330,7 +330,15 @@ fn verify(
     // the other counts after the comparison designs, so that a finished search resumed with
     // more of them keeps its rows where a fresh run puts them
     jobs.extend(set[top..].iter().map(candidate_job));
-    let mut done = ev.eval_batch(jobs).map_err(stop)?;
+    ev.stage = Some(evaluator::StageProgress {
+        name: "verification",
+        total: 0,
+        stored: 0,
+        started: std::time::Instant::now(),
+    });
+    let done = ev.eval_batch(jobs);
+    ev.stage = None;
+    let mut done = done.map_err(stop)?;
     let nc = compare.len();
     // the candidates' results in the order of `set`
     let cand: Vec<usize> = (1..=top).chain(top + 1 + nc..done.len()).collect();
