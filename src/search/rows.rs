@@ -472,13 +472,17 @@ mod tests {
     }
 
     /// A folder written before baffle loads were recorded still resumes: its rows read back
-    /// with no baffle loads (the shipped search's evaluations.csv).
+    /// with no baffle loads (five rows of the shipped search's evaluations.csv of session 7,
+    /// commit 9f69a87, which had no baffle-load columns).
     #[test]
     fn rows_without_baffle_load_columns_read_back() {
-        let p =
-            Path::new(env!("CARGO_MANIFEST_DIR")).join("results/search-designs/evaluations.csv");
+        let p = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("tests/data/search/evaluations-before-baffle-loads.csv");
+        let head = std::fs::read_to_string(&p).unwrap();
+        assert!(!head.lines().next().unwrap().contains("peak_baffle_force"));
         let r = read_rows(&p).unwrap();
-        assert!(r.rows.len() > 100 && r.dropped_last.is_none());
+        assert!(r.rows.len() == 5 && r.dropped_last.is_none());
+        assert_eq!(r.rows[3].role, "verification");
         assert!(r
             .rows
             .iter()
