@@ -22,14 +22,19 @@ import os
 import subprocess
 import sys
 import tempfile
+import tomllib
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SEED = os.path.join(ROOT, "designs", "seed-three-perforated.toml")
-G = 9.81
-A = 1.6
-L = 0.370
-H0 = 0.035
-W = 0.30
+# the tank and excitation come from the seed's design file, so the estimate follows it
+with open(SEED, "rb") as _f:
+    _SEED = tomllib.load(_f)
+G = _SEED["excitation"].get("gravity", 9.81)
+A = _SEED["excitation"]["acceleration"]
+L = _SEED["tank"]["length"]
+H0 = _SEED["tank"]["fill"] * _SEED["tank"]["height"]
+W = _SEED["tank"]["width"]
+# the search space's thinnest plate (designs/designs.toml, [space] thickness)
 T = 0.0075
 
 CLOSED = [(n, h) for n, hs in [
