@@ -10,7 +10,7 @@ use crate::io::input::DesignError;
 use crate::io::vtk::{self, FrameSeries};
 use crate::sph::limits::Estimate;
 use crate::sph::particles::Kind;
-use crate::sph::run::{run, Progress, RunControl, Sampling};
+use crate::sph::run::{run, Progress, RunControl, SampleInfo, Sampling};
 use crate::sph::solver::{DtBounds, Instability, Simulation, StepTimings};
 use crate::tank::design::Design;
 use crate::tank::gauge::{FaceGauge, WallGauge};
@@ -438,21 +438,98 @@ fn surface_lines<const D: usize>(
     lines
 }
 
-/// What a run of a design has found so far.
-struct Record {
+/// What a run of a design has found so far: the observer the run loop calls at every sample.
+struct Record<'a, const D: usize> {
+    design: &'a Design,
+    opts: &'a RunOptions,
+    gauges: Gauges<D>,
+    sensors: SensorTable<D>,
+    loads: BaffleLoads,
+    frames: Option<FrameSeries>,
+    started: Instant,
+    /// the liquid's volume at t = 0 (m^3; 2D: m^2)
+    v0: f64,
     samples: Vec<Sample>,
     /// (H/L, all particles) at the highest H/L so far (with `capture_peak`)
     peak: Option<(f64, vtkio::Vtk)>,
+    /// every face's height at the last row (scratch)
+    face_h: Vec<f64>,
+    /// every face's (highest height, its tau)
+    face_peak: Vec<(f64, f64)>,
+    /// wall time in the gauges and sensors, and in the frames (s)
+    t_gauges: f64,
+    t_frames: f64,
 }
 
-impl Record {
-    fn keep_peak<const D: usize>(&mut self, design: &Design, sim: &Simulation<D>, hl: f64) {
+impl<const D: usize> Record<'_, D> {
+    fn keep_peak(&mut self, sim: &Simulation<D>, hl: f64) {
         if self.peak.as_ref().is_none_or(|(p, _)| hl > *p) {
             let title = format!(
                 "{} at peak H/L = {:.4}, t = {:.4} s",
-                design.name, hl, sim.time
+                self.design.name, hl, sim.time
             );
             self.peak = Some((hl, vtk::particles_vtk(sim, &title, |_| true)));
+        }
+    }
+
+    /// Stops the run once it has taken longer than the options' time limit.
+    fn check_time_limit(&self, sim: &Simulation<D>, now: Instant) -> Result<(), EvalError> {
+        let Some(limit) = self.opts.time_limit else {
+            return Ok(());
+        };
+        let el = (now - self.started).as_secs_f64();
+        if el > limit {
+            return Err(EvalError::TimeLimit(format!(
+                "stopped at the time limit of {limit} s per candidate (search key time_limit): {el:.1} s of wall time reached t = {:.4} of {} s simulated",
+                sim.time, self.design.excitation.end_time
+            )));
+        }
+        Ok(())
+    }
+
+    /// One sample of the run loop: the time limit, the sensors when due, and when a row is due
+    /// the gauges, the faces' peaks, the peak snapshot, the baffle loads and the frame.
+    fn observe(&mut self, sim: &Simulation<D>, info: SampleInfo) -> Result<(), EvalError> {
+        let t0 = Instant::now();
+        self.check_time_limit(sim, t0)?;
+        if info.sensor {
+            self.sensors.sample(sim);
+        }
+        if !info.row {
+            self.t_gauges += t0.elapsed().as_secs_f64();
+            return Ok(());
+        }
+        let s = self.gauges.sample(sim, self.v0, &mut self.face_h);
+        for (p, &h) in self.face_peak.iter_mut().zip(&self.face_h) {
+            if h > p.0 {
+                *p = (h, s.tau);
+            }
+        }
+        if self.opts.capture_peak {
+            self.keep_peak(sim, s.h_over_l);
+        }
+        self.samples.push(s);
+        self.loads.sample(sim);
+        let t1 = Instant::now();
+        self.t_gauges += (t1 - t0).as_secs_f64();
+        let r = match (&mut self.frames, info.frame) {
+            (Some(f), true) => f.write(sim).map_err(EvalError::Io),
+            _ => Ok(()),
+        };
+        self.t_frames += t1.elapsed().as_secs_f64();
+        r
+    }
+
+    /// Where the run's time went.
+    fn profile(&self, sim: &Simulation<D>) -> Profile {
+        let tm = sim.timings;
+        Profile {
+            solver_seconds: tm.neighbour_search + tm.density + tm.forces + tm.integration,
+            steps: tm,
+            gauges_seconds: self.t_gauges,
+            frames_seconds: self.t_frames,
+            steps_per_simulated_second: sim.steps as f64 / sim.time.max(1e-300),
+            dt_bounds: sim.dt_bounds,
         }
     }
 }
@@ -475,7 +552,8 @@ fn run_dim<const D: usize>(design: &Design, opts: &RunOptions) -> Result<RunOutp
         .map(|i| p.mass[i])
         .sum();
     let gauges = Gauges::<D>::new(design, &geom, fluid_mass);
-    let mut sensors = SensorTable::new(crate::tank::sensors::build::<D>(
+    let gauge_x = (gauges.faces[0].1.face_x, gauges.faces[1].1.face_x);
+    let sensors = SensorTable::new(crate::tank::sensors::build::<D>(
         &design.output.sensor,
         "output.sensor",
         geom.dx,
@@ -493,7 +571,7 @@ fn run_dim<const D: usize>(design: &Design, opts: &RunOptions) -> Result<RunOutp
                 steps,
                 time,
                 status: inst_to_status(failure),
-                gauge_x: (gauges.faces[0].1.face_x, gauges.faces[1].1.face_x),
+                gauge_x,
                 started,
             };
             summarise(design, &geom, samples, params, &run)
@@ -511,12 +589,6 @@ fn run_dim<const D: usize>(design: &Design, opts: &RunOptions) -> Result<RunOutp
             });
         }
     };
-    let v0 = sim.fluid_volume();
-    let mut rec = Record {
-        samples: Vec::new(),
-        peak: None,
-    };
-    let mut frames = opts.frames_dir.clone().map(FrameSeries::new);
     let ctl = RunControl {
         label: &design.name,
         end_time: design.excitation.end_time,
@@ -525,79 +597,45 @@ fn run_dim<const D: usize>(design: &Design, opts: &RunOptions) -> Result<RunOutp
         sensor_interval: sensors.schedule(design.output.sensor_rate, design.output.interval),
         progress: opts.progress,
     };
-    let (mut t_gauges, mut t_frames) = (0.0, 0.0);
-    let mut loads = BaffleLoads::new(&geom);
-    let mut face_h = Vec::new();
-    let mut face_peak = vec![(0.0f64, 0.0f64); gauges.faces.len()];
-    let failure = run(&mut sim, &ctl, |sim, info| {
-        let t0 = Instant::now();
-        if let Some(limit) = opts.time_limit {
-            let el = (t0 - started).as_secs_f64();
-            if el > limit {
-                return Err(EvalError::TimeLimit(format!(
-                    "stopped at the time limit of {limit} s per candidate (search key time_limit): {el:.1} s of wall time reached t = {:.4} of {} s simulated",
-                    sim.time, design.excitation.end_time
-                )));
-            }
-        }
-        if info.sensor {
-            sensors.sample(sim);
-        }
-        if !info.row {
-            t_gauges += t0.elapsed().as_secs_f64();
-            return Ok(());
-        }
-        let s = gauges.sample(sim, v0, &mut face_h);
-        for (p, &h) in face_peak.iter_mut().zip(&face_h) {
-            if h > p.0 {
-                *p = (h, s.tau);
-            }
-        }
-        if opts.capture_peak {
-            rec.keep_peak(design, sim, s.h_over_l);
-        }
-        rec.samples.push(s);
-        loads.sample(sim);
-        let t1 = Instant::now();
-        t_gauges += (t1 - t0).as_secs_f64();
-        let r = match (&mut frames, info.frame) {
-            (Some(f), true) => f.write(sim).map_err(EvalError::Io),
-            _ => Ok(()),
-        };
-        t_frames += t1.elapsed().as_secs_f64();
-        r
-    })?;
-    if let Some(f) = &frames {
+    let mut rec = Record {
+        design,
+        opts,
+        face_peak: vec![(0.0f64, 0.0f64); gauges.faces.len()],
+        gauges,
+        sensors,
+        loads: BaffleLoads::new(&geom),
+        frames: opts.frames_dir.clone().map(FrameSeries::new),
+        started,
+        v0: sim.fluid_volume(),
+        samples: Vec::new(),
+        peak: None,
+        face_h: Vec::new(),
+        t_gauges: 0.0,
+        t_frames: 0.0,
+    };
+    let failure = run(&mut sim, &ctl, |sim, info| rec.observe(sim, info))?;
+    if let Some(f) = &rec.frames {
         f.finish(&design.name).map_err(EvalError::Io)?;
     }
-    let tm = sim.timings;
-    let profile = Profile {
-        solver_seconds: tm.neighbour_search + tm.density + tm.forces + tm.integration,
-        steps: tm,
-        gauges_seconds: t_gauges,
-        frames_seconds: t_frames,
-        steps_per_simulated_second: sim.steps as f64 / sim.time.max(1e-300),
-        dt_bounds: sim.dt_bounds,
-    };
     let mut metrics = summary(&rec.samples, Some(&sim), failure.as_ref());
-    metrics.profile = profile;
-    metrics.baffles = loads.peaks();
-    metrics.sensors = sensors.figures();
-    metrics.faces = face_peaks(&gauges, &face_peak, geom.length);
+    metrics.profile = rec.profile(&sim);
+    metrics.baffles = rec.loads.peaks();
+    metrics.sensors = rec.sensors.figures();
+    metrics.faces = face_peaks(&rec.gauges, &rec.face_peak, geom.length);
     Ok(RunOutput {
         metrics,
         samples: rec.samples,
         failure,
         peak_snapshot: rec.peak.map(|p| p.1),
-        baffle_loads: if loads.is_empty() {
+        baffle_loads: if rec.loads.is_empty() {
             Table::default()
         } else {
-            loads.table()
+            rec.loads.table()
         },
-        sensor_readings: if sensors.is_empty() {
+        sensor_readings: if rec.sensors.is_empty() {
             Table::default()
         } else {
-            sensors.table()
+            rec.sensors.table()
         },
     })
 }

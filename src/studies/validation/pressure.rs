@@ -275,6 +275,77 @@ fn opt(x: Option<f64>) -> String {
     x.map(|v| format!("{v:.3}")).unwrap_or("-".into())
 }
 
+/// The P1 and P2 charts of every variant against the measured curves (`p1.svg`, `p2.svg`).
+fn write_charts(out: &Path, results: &[PressureResult], meas: &Measured) -> Result<(), String> {
+    for (name, pick, m) in [("p1", 1usize, &meas.0), ("p2", 2usize, &meas.1)] {
+        let mut series: Vec<Series> = results
+            .iter()
+            .enumerate()
+            .map(|(k, r)| Series {
+                label: r.variant.clone(),
+                points: r
+                    .curve
+                    .iter()
+                    .filter(|c| c.0 >= 1.5)
+                    .map(|c| (c.0, if pick == 1 { c.1 } else { c.2 }))
+                    .collect(),
+                markers: false,
+                colour: plot::colour(k + 1),
+            })
+            .collect();
+        series.push(Series {
+            label: "Buchner 2002 (measured)".into(),
+            points: m.clone(),
+            markers: true,
+            colour: plot::colour(0),
+        });
+        write(
+            out,
+            &format!("{name}.svg"),
+            &plot::chart(
+                &format!("Dam break: pressure at sensor {}", name.to_uppercase()),
+                "t sqrt(g/H) (-)",
+                "p / (rho g H) (-)",
+                &series,
+            ),
+        )?;
+    }
+    Ok(())
+}
+
+/// `summary.csv`: one row per variant.
+fn summary_table(results: &[PressureResult]) -> Table {
+    let mut summary = Table {
+        header: "variant,dx,particles,steps,wall_seconds,status,p1_arrival,p1_peak,p1_peak_time,p1_mean_after,p1_noise,p1_rms_error,p1_second_peak,p1_second_time,p2_peak,p2_peak_time,max_volume_drift"
+            .split(',')
+            .map(String::from)
+            .collect(),
+        rows: Vec::new(),
+    };
+    for r in results {
+        summary.rows.push(vec![
+            r.variant.clone(),
+            r.dx.to_string(),
+            r.particles.to_string(),
+            r.steps.to_string(),
+            format!("{:.3}", r.wall_seconds),
+            r.status.clone(),
+            opt(r.p1.arrival),
+            format!("{:.4}", r.p1.peak),
+            format!("{:.4}", r.p1.peak_time),
+            format!("{:.4}", r.p1.mean_after),
+            format!("{:.4}", r.p1_noise),
+            format!("{:.4}", r.p1_rms_error),
+            format!("{:.4}", r.p1_second.peak),
+            format!("{:.4}", r.p1_second.peak_time),
+            format!("{:.4}", r.p2.peak),
+            format!("{:.4}", r.p2.peak_time),
+            format!("{:.3e}", r.max_volume_drift),
+        ]);
+    }
+    summary
+}
+
 /// Run every variant; write report.md, summary.csv, sensors-K.csv and p1.svg / p2.svg into
 /// `out`.
 pub fn pressure_report(
@@ -313,46 +384,7 @@ pub fn pressure_report(
     let m1 = figures(&meas.0, IMPACT, AFTER);
     let m2 = figures(&meas.1, RUNUP, RUNUP);
     let ms = figures(&meas.0, SECOND, SECOND);
-    for (name, pick, m) in [("p1", 1usize, &meas.0), ("p2", 2usize, &meas.1)] {
-        let mut series: Vec<Series> = results
-            .iter()
-            .enumerate()
-            .map(|(k, r)| Series {
-                label: r.variant.clone(),
-                points: r
-                    .curve
-                    .iter()
-                    .filter(|c| c.0 >= 1.5)
-                    .map(|c| (c.0, if pick == 1 { c.1 } else { c.2 }))
-                    .collect(),
-                markers: false,
-                colour: plot::colour(k + 1),
-            })
-            .collect();
-        series.push(Series {
-            label: "Buchner 2002 (measured)".into(),
-            points: m.clone(),
-            markers: true,
-            colour: plot::colour(0),
-        });
-        write(
-            out,
-            &format!("{name}.svg"),
-            &plot::chart(
-                &format!("Dam break: pressure at sensor {}", name.to_uppercase()),
-                "t sqrt(g/H) (-)",
-                "p / (rho g H) (-)",
-                &series,
-            ),
-        )?;
-    }
-    let mut summary = Table {
-        header: "variant,dx,particles,steps,wall_seconds,status,p1_arrival,p1_peak,p1_peak_time,p1_mean_after,p1_noise,p1_rms_error,p1_second_peak,p1_second_time,p2_peak,p2_peak_time,max_volume_drift"
-            .split(',')
-            .map(String::from)
-            .collect(),
-        rows: Vec::new(),
-    };
+    write_charts(out, &results, &meas)?;
     let mut md = String::new();
     let _ = writeln!(
         md,
@@ -385,25 +417,6 @@ pub fn pressure_report(
         m2.peak_time
     );
     for r in &results {
-        summary.rows.push(vec![
-            r.variant.clone(),
-            r.dx.to_string(),
-            r.particles.to_string(),
-            r.steps.to_string(),
-            format!("{:.3}", r.wall_seconds),
-            r.status.clone(),
-            opt(r.p1.arrival),
-            format!("{:.4}", r.p1.peak),
-            format!("{:.4}", r.p1.peak_time),
-            format!("{:.4}", r.p1.mean_after),
-            format!("{:.4}", r.p1_noise),
-            format!("{:.4}", r.p1_rms_error),
-            format!("{:.4}", r.p1_second.peak),
-            format!("{:.4}", r.p1_second.peak_time),
-            format!("{:.4}", r.p2.peak),
-            format!("{:.4}", r.p2.peak_time),
-            format!("{:.3e}", r.max_volume_drift),
-        ]);
         let _ = writeln!(
             md,
             "| {} | {} | {:.3} ({:.2}) | {:.3} ({:+.1} %) | {:.3} | {:.3} | {:.3} ({:.2}) | {:.3} ({:.2}) | {:.1e} | {} | {:.1} | {} |",
@@ -431,7 +444,7 @@ pub fn pressure_report(
     );
     let _ = writeln!(md, "\n![P1](p1.svg)\n\n![P2](p2.svg)\n\nCurves: `sensors-K.csv` (t*, P1*, P2*), K the row of the table from 0 (the measured row not counted).");
     let p = out.join("summary.csv");
-    summary
+    summary_table(&results)
         .write(&p)
         .map_err(|e| format!("{}: {e}", p.display()))?;
     write(out, "report.md", &md)?;
