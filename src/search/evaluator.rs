@@ -297,10 +297,30 @@ pub struct Evaluator<'a> {
 /// it hands out, how many of them are stored, and when it began (the ETA's rate).
 #[derive(Clone, Debug)]
 pub(super) struct StageProgress {
-    pub(super) name: &'static str,
-    pub(super) total: usize,
-    pub(super) stored: usize,
-    pub(super) started: Instant,
+    name: &'static str,
+    total: usize,
+    stored: usize,
+    started: Instant,
+}
+
+impl StageProgress {
+    /// A stage about to hand out its batch ([`Evaluator::eval_batch`] counts the batch's runs
+    /// and restarts the clock).
+    pub(super) fn named(name: &'static str) -> Self {
+        StageProgress {
+            name,
+            total: 0,
+            stored: 0,
+            started: Instant::now(),
+        }
+    }
+}
+
+/// Seconds left for `left` more runs at the rate of the `ran` runs that took `elapsed` seconds
+/// (runs read back from a file took no time and must not be counted in `ran`); 0 when none is
+/// left, and with none ran yet the elapsed time per run is taken as that of one run.
+pub(super) fn eta_seconds(elapsed: f64, ran: usize, left: usize) -> f64 {
+    elapsed / ran.max(1) as f64 * left as f64
 }
 
 impl<'a> Evaluator<'a> {
@@ -818,9 +838,11 @@ impl<'a> Evaluator<'a> {
         let Some(st) = &mut self.stage else { return };
         st.stored += 1;
         let r = &self.rows[idx];
-        let el = st.started.elapsed().as_secs_f64();
-        let left = st.total.saturating_sub(st.stored) as f64;
-        let eta = el / st.stored.max(1) as f64 * left;
+        let eta = eta_seconds(
+            st.started.elapsed().as_secs_f64(),
+            st.stored,
+            st.total.saturating_sub(st.stored),
+        );
         let line = format!(
             "[{} {}/{}] row {} {}: peak H/L {:.4}, integrated sloshing {:.4} ({}), ETA {:.0} s",
             st.name,
@@ -859,9 +881,12 @@ impl<'a> Evaluator<'a> {
             let eta = if r.role == "verification" {
                 String::new()
             } else {
-                let el = self.started.elapsed().as_secs_f64();
-                let left = self.search.budget.saturating_sub(self.candidates_done) as f64;
-                format!(", ETA {:.0} s", el / self.ran_session.max(1) as f64 * left)
+                let eta = eta_seconds(
+                    self.started.elapsed().as_secs_f64(),
+                    self.ran_session,
+                    self.search.budget.saturating_sub(self.candidates_done),
+                );
+                format!(", ETA {eta:.0} s")
             };
             eprintln!(
                 "[{}/{}] {} {} {}: objective {:.4} ({}), {}{eta}",
@@ -951,6 +976,16 @@ mod tests {
             "[tank]\nlength = 0.37\nheight = 0.14\nwidth = 0.30\nfill = 0.25\n[excitation]\nacceleration = 1.6\nduration = 1.0\nend_time = 1.0\n[resolution]\ndx = 0.005\ndim = 2\n[baffles]\n{baffles}"
         );
         Design::from_toml(&text, "t.toml").unwrap()
+    }
+
+    /// The ETA is the rate of the runs of this session times the runs left: a resumed search
+    /// that read 40 rows from its file and ran 2 in 10 s has 25 s left for 5 more (counting the
+    /// read rows would give 1.2 s), none left is 0, and the first line (none ran yet) is finite.
+    #[test]
+    fn eta_is_this_sessions_rate_times_the_runs_left() {
+        assert_eq!(eta_seconds(10.0, 2, 5), 25.0);
+        assert_eq!(eta_seconds(10.0, 2, 0), 0.0);
+        assert_eq!(eta_seconds(3.0, 0, 4), 12.0);
     }
 
     /// Each kind of refusal is moved to a buildable design, saying what changed; a buildable

@@ -330,12 +330,7 @@ fn verify(
     // the other counts after the comparison designs, so that a finished search resumed with
     // more of them keeps its rows where a fresh run puts them
     jobs.extend(set[top..].iter().map(candidate_job));
-    ev.stage = Some(evaluator::StageProgress {
-        name: "verification",
-        total: 0,
-        stored: 0,
-        started: std::time::Instant::now(),
-    });
+    ev.stage = Some(evaluator::StageProgress::named("verification"));
     let done = ev.eval_batch(jobs);
     ev.stage = None;
     let mut done = done.map_err(stop)?;
