@@ -432,3 +432,66 @@ fn design_sensors_write_readings_and_figures() {
         "output.sensor[0].diameter",
     );
 }
+
+/// `eval --gauge-lines` writes `gauges.csv`: every face's near and far gauge line (15 and 30 mm
+/// from the face) and the height extrapolated from them, h_face = h_near + (h_near - h_far) x
+/// 15 / (30 - 15); the right wall's column is timeseries.csv's h_right. A rerun into the same
+/// folder without the flag removes the file (no stale output).
+#[test]
+fn gauge_lines_show_how_the_face_height_is_extrapolated() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("g.toml");
+    std::fs::write(&file, GOOD.replace("end_time = 0.01", "end_time = 0.3")).unwrap();
+    let out = dir.path().join("out");
+    let eval = |extra: &[&str]| {
+        bin()
+            .args(["eval", "--quiet", "--dim", "2", "--out"])
+            .arg(&out)
+            .args(extra)
+            .arg(&file)
+            .status()
+            .unwrap()
+    };
+    assert!(eval(&["--gauge-lines"]).success());
+    let p = out.join("gauges.csv");
+    let g = sloshing_opt::io::csv::Table::read(&p).unwrap();
+    assert_eq!(
+        g.header[..7],
+        [
+            "t",
+            "left_wall_near",
+            "left_wall_far",
+            "left_wall",
+            "right_wall_near",
+            "right_wall_far",
+            "right_wall"
+        ]
+    );
+    // the baffle's two faces follow
+    assert_eq!(g.header.len(), 13, "{:?}", g.header);
+    let ts = out.join("timeseries.csv");
+    let t = sloshing_opt::io::csv::Table::read(&ts).unwrap();
+    let h_right = t.numbers(t.column("h_right", &ts).unwrap(), &ts).unwrap();
+    let col = |k: usize| g.numbers(k, &p).unwrap();
+    let (near, far, face) = (col(4), col(5), col(6));
+    assert_eq!(face.len(), h_right.len());
+    let mut tilted = 0;
+    for k in 0..face.len() {
+        assert!((face[k] - h_right[k]).abs() < 1.5e-6, "row {k}");
+        // written to 6 decimals each
+        assert!(
+            (face[k] - (2.0 * near[k] - far[k])).abs() < 3.5e-6,
+            "row {k}: {} {} {}",
+            near[k],
+            far[k],
+            face[k]
+        );
+        if near[k] - far[k] > 1e-4 {
+            tilted += 1;
+        }
+    }
+    // the liquid piles up at the right wall: the near line reads higher than the far one
+    assert!(tilted > face.len() / 2, "{tilted} of {}", face.len());
+    assert!(eval(&[]).success());
+    assert!(!p.exists(), "stale gauges.csv");
+}

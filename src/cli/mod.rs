@@ -303,6 +303,9 @@ pub struct EvalArgs {
     /// Write a VTK frame (.vtp, with a .pvd series) every N output intervals.
     #[arg(long)]
     pub vtk_every: Option<usize>,
+    /// Also write gauges.csv: every face's near and far gauge line and the height extrapolated from them to the face, at every output interval.
+    #[arg(long)]
+    pub gauge_lines: bool,
     /// Refuse runs estimated to need more time steps than this [default: 1e7].
     #[arg(long)]
     pub max_steps: Option<f64>,

@@ -39,6 +39,7 @@ pub(super) fn eval_cmd(args: &EvalArgs) -> i32 {
         vtk_every: args.vtk_every,
         frames_dir: None,
         capture_peak: false,
+        gauge_lines: args.gauge_lines,
         progress: if args.quiet {
             Progress::Quiet
         } else {

@@ -256,6 +256,9 @@ pub struct RunOptions {
     /// stop the run with [`EvalError::TimeLimit`] once it has taken this many wall seconds
     /// (checked at every output interval; None: no limit)
     pub time_limit: Option<f64>,
+    /// keep both gauge lines' heights of every face at every output interval
+    /// ([`RunOutput::gauge_lines`], `gauges.csv` of `eval --gauge-lines`)
+    pub gauge_lines: bool,
 }
 
 impl Default for RunOptions {
@@ -267,6 +270,7 @@ impl Default for RunOptions {
             capture_peak: false,
             max_steps: crate::sph::limits::DEFAULT_MAX_STEPS,
             time_limit: None,
+            gauge_lines: false,
         }
     }
 }
@@ -286,6 +290,9 @@ pub struct RunOutput {
     pub baffle_loads: Table,
     /// the wall pressure sensors' readings (`sensors.csv`; empty without sensors)
     pub sensor_readings: Table,
+    /// every face's near and far gauge line and the height extrapolated from them at every
+    /// output interval (`gauges.csv`; empty unless `RunOptions::gauge_lines`)
+    pub gauge_lines: Table,
 }
 
 /// Errors of an evaluation: bad input or failed output.
@@ -353,9 +360,21 @@ impl<const D: usize> Gauges<D> {
 
     /// The sample of the current state (`v0` is the fluid volume at t = 0) and the height at
     /// every face.
-    fn sample(&self, sim: &Simulation<D>, v0: f64, faces: &mut Vec<f64>) -> Sample {
+    /// `lines` gets every face's (near line, far line).
+    fn sample(
+        &self,
+        sim: &Simulation<D>,
+        v0: f64,
+        faces: &mut Vec<f64>,
+        lines: &mut Vec<(f64, f64)>,
+    ) -> Sample {
         faces.clear();
-        faces.extend(self.faces.iter().map(|(_, g)| g.height(sim)));
+        lines.clear();
+        for (_, g) in &self.faces {
+            let (n, f, h) = g.readings(sim);
+            faces.push(h);
+            lines.push((n, f));
+        }
         let (hl, hr) = (faces[0], faces[1]);
         let h_surface = self
             .surface
@@ -454,6 +473,10 @@ struct Record<'a, const D: usize> {
     peak: Option<(f64, vtkio::Vtk)>,
     /// every face's height at the last row (scratch)
     face_h: Vec<f64>,
+    /// every face's (near line, far line) at the last row (scratch)
+    face_lines: Vec<(f64, f64)>,
+    /// t, then every face's near line, far line and face height (with `gauge_lines`)
+    lines: Vec<Vec<f64>>,
     /// every face's (highest height, its tau)
     face_peak: Vec<(f64, f64)>,
     /// wall time in the gauges and sensors, and in the frames (s)
@@ -499,7 +522,16 @@ impl<const D: usize> Record<'_, D> {
             self.t_gauges += t0.elapsed().as_secs_f64();
             return Ok(());
         }
-        let s = self.gauges.sample(sim, self.v0, &mut self.face_h);
+        let s = self
+            .gauges
+            .sample(sim, self.v0, &mut self.face_h, &mut self.face_lines);
+        if self.opts.gauge_lines {
+            let mut row = vec![s.t];
+            for (&(n, f), &h) in self.face_lines.iter().zip(&self.face_h) {
+                row.extend([n, f, h]);
+            }
+            self.lines.push(row);
+        }
         for (p, &h) in self.face_peak.iter_mut().zip(&self.face_h) {
             if h > p.0 {
                 *p = (h, s.tau);
@@ -518,6 +550,32 @@ impl<const D: usize> Record<'_, D> {
         };
         self.t_frames += t1.elapsed().as_secs_f64();
         r
+    }
+
+    /// `gauges.csv`: t, then `<face>_near`, `<face>_far`, `<face>` (m above the floor) for
+    /// every face, the face named as in `metrics.faces` with `_` for spaces (`left_wall`,
+    /// `right_wall`, `baffle_0_left_face`, ...); empty without `gauge_lines`.
+    fn lines_table(&self) -> Table {
+        if !self.opts.gauge_lines {
+            return Table::default();
+        }
+        let mut header = vec!["t".to_string()];
+        for (name, _) in &self.gauges.faces {
+            let n = name.replace(' ', "_");
+            header.extend([format!("{n}_near"), format!("{n}_far"), n]);
+        }
+        Table {
+            header,
+            rows: self
+                .lines
+                .iter()
+                .map(|r| {
+                    let mut cells = vec![format!("{:.6}", r[0])];
+                    cells.extend(r[1..].iter().map(|v| format!("{v:.6}")));
+                    cells
+                })
+                .collect(),
+        }
     }
 
     /// Where the run's time went.
@@ -586,6 +644,7 @@ fn run_dim<const D: usize>(design: &Design, opts: &RunOptions) -> Result<RunOutp
                 peak_snapshot: None,
                 baffle_loads: Table::default(),
                 sensor_readings: Table::default(),
+                gauge_lines: Table::default(),
             });
         }
     };
@@ -610,6 +669,8 @@ fn run_dim<const D: usize>(design: &Design, opts: &RunOptions) -> Result<RunOutp
         samples: Vec::new(),
         peak: None,
         face_h: Vec::new(),
+        face_lines: Vec::new(),
+        lines: Vec::new(),
         t_gauges: 0.0,
         t_frames: 0.0,
     };
@@ -622,8 +683,10 @@ fn run_dim<const D: usize>(design: &Design, opts: &RunOptions) -> Result<RunOutp
     metrics.baffles = rec.loads.peaks();
     metrics.sensors = rec.sensors.figures();
     metrics.faces = face_peaks(&rec.gauges, &rec.face_peak, geom.length);
+    let gauge_lines = rec.lines_table();
     Ok(RunOutput {
         metrics,
+        gauge_lines,
         samples: rec.samples,
         failure,
         peak_snapshot: rec.peak.map(|p| p.1),
@@ -784,13 +847,23 @@ pub fn evaluate(
     std::fs::create_dir_all(out_dir).map_err(|e| io_err(out_dir, e))?;
     let ts = out_dir.join("timeseries.csv");
     crate::io::csv::write(&ts, &out.samples).map_err(|e| io_err(&ts, e))?;
-    if !out.baffle_loads.header.is_empty() {
-        let b = out_dir.join("baffles.csv");
-        out.baffle_loads.write(&b).map_err(|e| io_err(&b, e))?;
-    }
-    if !out.sensor_readings.header.is_empty() {
-        let b = out_dir.join("sensors.csv");
-        out.sensor_readings.write(&b).map_err(|e| io_err(&b, e))?;
+    // the optional tables; one this run does not make is removed, so that an earlier run's
+    // file into this folder does not pass for this run's
+    for (name, table) in [
+        ("baffles.csv", &out.baffle_loads),
+        ("sensors.csv", &out.sensor_readings),
+        ("gauges.csv", &out.gauge_lines),
+    ] {
+        let b = out_dir.join(name);
+        if table.header.is_empty() {
+            match std::fs::remove_file(&b) {
+                Ok(()) => {}
+                Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+                Err(e) => return Err(io_err(&b, e)),
+            }
+        } else {
+            table.write(&b).map_err(|e| io_err(&b, e))?;
+        }
     }
     let mj = out_dir.join("metrics.json");
     write_json(&mj, &out.metrics).map_err(|e| io_err(&mj, e))?;

@@ -230,9 +230,19 @@ impl<const D: usize> FaceGauge<D> {
 
     /// The height extrapolated to the face (m above the floor).
     pub fn height(&self, sim: &Simulation<D>) -> f64 {
+        self.readings(sim).2
+    }
+
+    /// The near line's height, the far line's, and the height extrapolated from them to the
+    /// face (m above the floor).
+    pub fn readings(&self, sim: &Simulation<D>) -> (f64, f64, f64) {
         let hn = self.near.height(sim);
         let hf = self.far.height(sim);
-        (hn + (hn - hf) * self.lever).clamp(0.0, self.near.z_top)
+        (
+            hn,
+            hf,
+            (hn + (hn - hf) * self.lever).clamp(0.0, self.near.z_top),
+        )
     }
 }
 
