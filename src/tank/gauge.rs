@@ -19,7 +19,7 @@ use nalgebra::SVector;
 /// The version of the tank's free-surface measurement (the gauges and how they read the
 /// column), recorded in a search's `search.json` so that `--resume` does not continue rows
 /// measured another way; results/README.md lists what each version changed.
-pub const MEASUREMENT: &str = "v4";
+pub const MEASUREMENT: &str = "v5";
 
 /// Which crossing of phi = 0.5 on a gauge line is the free surface.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -125,19 +125,38 @@ impl<const D: usize> WallGauge<D> {
                 }
                 z0
             }
-            Reading::Column => self.column_top(&phi_at, n, &z_of, sim.kernel.support()),
+            Reading::Column => self.column_top(&phi_at, n, &z_of, sim.kernel.support()).0,
         }
     }
 
-    /// The top of the liquid column standing on the bottom of the line ([`Reading::Column`]):
-    /// `phi_at(z)` the fluid fraction, samples `z_of(0..=n)`, `gap` one kernel support (m).
+    /// The column's top ([`Reading::Column`], as [`WallGauge::height`] reads it) and the
+    /// highest end of a wet stretch above a void shorter than one support that did not count
+    /// because it is shorter than a support itself (liquid falling onto the column, or a sheet
+    /// over an air pocket: it may or may not be the surface there); both the top when there is
+    /// none (m above the floor).
+    pub fn column_span(&self, sim: &Simulation<D>) -> (f64, f64) {
+        let z0 = self.base[D - 1];
+        let phi_at = |z: f64| {
+            let mut x = self.base;
+            x[D - 1] = z;
+            sim.fluid_fraction(&x, &self.mirrors)
+        };
+        let n = ((self.z_top - z0) / self.dz).ceil().max(0.0) as i64;
+        let z_of = |s: i64| (z0 + s as f64 * self.dz).min(self.z_top);
+        self.column_top(&phi_at, n, &z_of, sim.kernel.support())
+    }
+
+    /// The top of the liquid column standing on the bottom of the line ([`Reading::Column`]),
+    /// and the highest end of a wet stretch that did not count (see
+    /// [`WallGauge::column_span`]): `phi_at(z)` the fluid fraction, samples `z_of(0..=n)`,
+    /// `gap` one kernel support (m).
     fn column_top(
         &self,
         phi_at: &dyn Fn(f64) -> f64,
         n: i64,
         z_of: &dyn Fn(i64) -> f64,
         gap: f64,
-    ) -> f64 {
+    ) -> (f64, f64) {
         let z0 = z_of(0);
         let crossing = |za: f64, zb: f64, pa: f64, pb: f64| za + (zb - za) * (pa - 0.5) / (pa - pb);
         // the floor counts as wet, so a dry film under the liquid thinner than the gap (fixed
@@ -151,6 +170,8 @@ impl<const D: usize> WallGauge<D> {
         let mut counted = false;
         // where the current wet stretch began; None while the line is dry
         let mut wet_from: Option<f64> = (prev_phi >= 0.5).then_some(z0);
+        // the highest end of a wet stretch that did not count
+        let mut uncounted = f64::NEG_INFINITY;
         for s in 1..=n {
             let (z_prev, z) = (z_of(s - 1), z_of(s));
             let phi = phi_at(z);
@@ -165,18 +186,21 @@ impl<const D: usize> WallGauge<D> {
                     if !counted || end - from >= gap {
                         top = end;
                         counted = true;
+                    } else {
+                        uncounted = uncounted.max(end);
                     }
                 }
             }
             if wet_from.is_none() && z - top >= gap {
-                return top;
+                return (top, uncounted.max(top));
             }
             prev_phi = phi;
         }
         match wet_from {
             // wet at the top of the line: the column reaches it when that stretch counts
-            Some(from) if !counted || self.z_top - from >= gap => self.z_top,
-            _ => top,
+            Some(from) if !counted || self.z_top - from >= gap => (self.z_top, self.z_top),
+            Some(_) => (top, self.z_top),
+            None => (top, uncounted.max(top)),
         }
     }
 }
@@ -234,10 +258,16 @@ impl<const D: usize> FaceGauge<D> {
     }
 
     /// The near line's height, the far line's, and the height extrapolated from them to the
-    /// face (m above the floor).
+    /// face (m above the floor). The far line only sets the slope: where its column is
+    /// ambiguous (a wet stretch shorter than a support above a short void, [`WallGauge::column_span`]:
+    /// the surface there lies between the column's top and that stretch's end), it reads the
+    /// height within that span closest to the near line's, the one that extrapolates least
+    /// (measurement v5; v4 took the column's top, and a sheet falling over an air pocket at the
+    /// far line then read as a steep rise at the face).
     pub fn readings(&self, sim: &Simulation<D>) -> (f64, f64, f64) {
         let hn = self.near.height(sim);
-        let hf = self.far.height(sim);
+        let (lo, hi) = self.far.column_span(sim);
+        let hf = hn.max(lo).min(hi);
         (
             hn,
             hf,
@@ -295,6 +325,79 @@ mod tests {
         g.mirrors.retain(|m| m.normal[1] != 0.0); // the floor only
         g.reading = reading;
         g
+    }
+
+    /// Liquid over x in [0, 0.1] against a face at x = 0: 0.05 m deep for x < 0.045 and 0.04
+    /// m beyond, with (if `sheet`) a layer two rows thick over a one-row void above the lower
+    /// part around x = 0.06 (z = 0.045 to 0.055: shorter than a support, so not counted in the
+    /// column), as liquid falling over an air pocket.
+    fn step_with_sheet(sheet: bool) -> Simulation<2> {
+        let mut p = Particles::<2>::default();
+        let m = 1000.0 * DX * DX;
+        for i in 0..20 {
+            let x = (i as f64 + 0.5) * DX;
+            let rows = if x < 0.045 { 10 } else { 8 };
+            for k in 0..rows {
+                let z = (k as f64 + 0.5) * DX;
+                p.push(
+                    SVector::<f64, 2>::new(x, z),
+                    SVector::zeros(),
+                    1000.0,
+                    m,
+                    Kind::Fluid,
+                    group::FLUID,
+                );
+            }
+            if sheet && (0.05..0.07).contains(&x) {
+                for k in 9..11 {
+                    let z = (k as f64 + 0.5) * DX;
+                    p.push(
+                        SVector::<f64, 2>::new(x, z),
+                        SVector::zeros(),
+                        1000.0,
+                        m,
+                        Kind::Fluid,
+                        group::FLUID,
+                    );
+                }
+            }
+        }
+        let body = BodyForce::gravity_only(9.81);
+        let rep = Repulsion::monaghan(DX, 1.0);
+        let prm = SolverOptions::default().params(Diffusion::Fourtakas, DX, 10.0, body, rep, None);
+        Simulation::new(prm, p).unwrap()
+    }
+
+    /// The far line only sets the face's slope: where its column is ambiguous (a sheet shorter
+    /// than a support over a short void), it reads the height within the span nearest the near
+    /// line's, so the face is not extrapolated from the air pocket's floor (v4 read 0.06 m
+    /// here); an unambiguous step is extrapolated as before.
+    #[test]
+    fn an_ambiguous_far_line_does_not_steepen_the_face() {
+        let face = FaceGauge::<2>::new(0.0, 1.0, (0.03, 0.06), true, (0.0, 0.14, DX));
+        let plain = step_with_sheet(false);
+        let (lo, hi) = face.far.column_span(&plain);
+        assert!(
+            (lo - 0.04).abs() < 0.1 * DX && hi == lo,
+            "no sheet: {lo} {hi}"
+        );
+        let (n, f, h) = face.readings(&plain);
+        assert!((n - 0.05).abs() < 0.1 * DX, "near {n}");
+        assert!((f - 0.04).abs() < 0.1 * DX, "far {f}");
+        assert!((h - 0.06).abs() < 0.2 * DX, "a step extrapolates: {h}");
+        let sheet = step_with_sheet(true);
+        let (lo, hi) = face.far.column_span(&sheet);
+        // the sheet's kernel tail reaches into the void: the crossing lies 0.15 dx higher
+        assert!(
+            (lo - 0.04).abs() < 0.2 * DX,
+            "the column under the sheet: {lo}"
+        );
+        assert!(hi > 0.052 && hi < 0.057, "the sheet's top: {hi}");
+        assert_eq!(face.far.height(&sheet), lo);
+        let (n, f, h) = face.readings(&sheet);
+        assert!((n - 0.05).abs() < 0.1 * DX, "near {n}");
+        assert_eq!(f, n, "far within the span, nearest the near line");
+        assert_eq!(h, n, "no slope from an ambiguous far line: {h}");
     }
 
     /// The column reading is the top of the liquid standing on the floor: spray above a dry
