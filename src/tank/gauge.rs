@@ -98,23 +98,33 @@ impl<const D: usize> WallGauge<D> {
         self.base[0]
     }
 
+    /// The fluid fraction at height `z` on the line.
+    fn phi(&self, sim: &Simulation<D>, z: f64) -> f64 {
+        let mut x = self.base;
+        x[D - 1] = z;
+        sim.fluid_fraction(&x, &self.mirrors)
+    }
+
+    /// The index of the line's last sample (at `z_top`); sample s lies at [`Self::z_of`]`(s)`.
+    fn last_sample(&self) -> i64 {
+        ((self.z_top - self.base[D - 1]) / self.dz).ceil().max(0.0) as i64
+    }
+
+    /// The height of sample `s` (m).
+    fn z_of(&self, s: i64) -> f64 {
+        (self.base[D - 1] + s as f64 * self.dz).min(self.z_top)
+    }
+
     /// Free-surface height (m, in the frame's vertical coordinate) by the line's [`Reading`];
     /// the bottom of the line when it is dry there.
     pub fn height(&self, sim: &Simulation<D>) -> f64 {
-        let z0 = self.base[D - 1];
-        let phi_at = |z: f64| {
-            let mut x = self.base;
-            x[D - 1] = z;
-            sim.fluid_fraction(&x, &self.mirrors)
-        };
-        let n = ((self.z_top - z0) / self.dz).ceil().max(0.0) as i64;
-        let z_of = |s: i64| (z0 + s as f64 * self.dz).min(self.z_top);
         match self.reading {
             Reading::Highest => {
+                let n = self.last_sample();
                 let mut prev_phi = 0.0;
                 for s in (0..=n).rev() {
-                    let z = z_of(s);
-                    let phi = phi_at(z);
+                    let z = self.z_of(s);
+                    let phi = self.phi(sim, z);
                     if phi >= 0.5 {
                         if s == n {
                             return self.z_top;
@@ -123,27 +133,24 @@ impl<const D: usize> WallGauge<D> {
                     }
                     prev_phi = phi;
                 }
-                z0
+                self.base[D - 1]
             }
-            Reading::Column => self.column_top(&phi_at, n, &z_of, sim.kernel.support()).0,
+            Reading::Column => self.column_span(sim).0,
         }
     }
 
-    /// The column's top ([`Reading::Column`], as [`WallGauge::height`] reads it) and the
-    /// highest end of a wet stretch above a void shorter than one support that did not count
-    /// because it is shorter than a support itself (liquid falling onto the column, or a sheet
-    /// over an air pocket: it may or may not be the surface there); both the top when there is
-    /// none (m above the floor).
+    /// The column's top ([`Reading::Column`], whatever the line's `reading`) and the highest
+    /// end of a wet stretch above a void shorter than one support that did not count because
+    /// it is shorter than a support itself (liquid falling onto the column, or a sheet over an
+    /// air pocket: it may or may not be the surface there); both the top when there is none
+    /// (m above the floor).
     pub fn column_span(&self, sim: &Simulation<D>) -> (f64, f64) {
-        let z0 = self.base[D - 1];
-        let phi_at = |z: f64| {
-            let mut x = self.base;
-            x[D - 1] = z;
-            sim.fluid_fraction(&x, &self.mirrors)
-        };
-        let n = ((self.z_top - z0) / self.dz).ceil().max(0.0) as i64;
-        let z_of = |s: i64| (z0 + s as f64 * self.dz).min(self.z_top);
-        self.column_top(&phi_at, n, &z_of, sim.kernel.support())
+        self.column_top(
+            &|z| self.phi(sim, z),
+            self.last_sample(),
+            &|s| self.z_of(s),
+            sim.kernel.support(),
+        )
     }
 
     /// The top of the liquid column standing on the bottom of the line ([`Reading::Column`]),
