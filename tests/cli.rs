@@ -385,7 +385,7 @@ fn eval_precision_is_chosen_reported_and_checked() {
 /// `[[output.sensor]]` of a design: `sensors.csv` at the sensor rate, the right wall's sensor
 /// starting at the hydrostatic pressure of its depth (the tank starts hydrostatic), the
 /// figures in metrics.json; a bad sensor is refused by key before anything runs; a design
-/// without sensors writes no sensors.csv.
+/// without sensors run into the same folder leaves no sensors.csv.
 #[test]
 fn design_sensors_write_readings_and_figures() {
     let dir = tempfile::tempdir().unwrap();
@@ -417,16 +417,17 @@ fn design_sensors_write_readings_and_figures() {
         serde_json::from_str(&std::fs::read_to_string(out.join("metrics.json")).unwrap()).unwrap();
     assert_eq!(m["sensors"][0]["name"], "right");
     assert!(m["sensors"][0]["peak"].as_f64().unwrap() >= p0);
+    // the same folder again without sensors: the earlier run's sensors.csv is removed
     std::fs::write(&file, GOOD).unwrap();
-    let out2 = dir.path().join("out2");
     assert!(bin()
         .args(["eval", "--quiet", "--dim", "2", "--out"])
-        .arg(&out2)
+        .arg(&out)
         .arg(&file)
         .status()
         .unwrap()
         .success());
-    assert!(!out2.join("sensors.csv").exists());
+    assert!(!out.join("sensors.csv").exists());
+    assert!(out.join("baffles.csv").exists());
     refused(
         &with.replace("diameter = 0.01", "diameter = -1.0"),
         "output.sensor[0].diameter",
