@@ -316,6 +316,11 @@ mod tests {
                 p.push(x, SVector::zeros(), 1000.0, m, Kind::Fluid, group::FLUID);
             }
         }
+        at_rest(p)
+    }
+
+    /// A simulation of `p` under gravity with the default solver at DX.
+    fn at_rest(p: Particles<2>) -> Simulation<2> {
         let body = BodyForce::gravity_only(9.81);
         let rep = Repulsion::monaghan(DX, 1.0);
         let prm = SolverOptions::default().params(Diffusion::Fourtakas, DX, 10.0, body, rep, None);
@@ -343,36 +348,19 @@ mod tests {
         let m = 1000.0 * DX * DX;
         for i in 0..20 {
             let x = (i as f64 + 0.5) * DX;
-            let rows = if x < 0.045 { 10 } else { 8 };
-            for k in 0..rows {
+            let column = 0..if x < 0.045 { 10 } else { 8 };
+            let above = if sheet && (0.05..0.07).contains(&x) {
+                9..11
+            } else {
+                0..0
+            };
+            for k in column.chain(above) {
                 let z = (k as f64 + 0.5) * DX;
-                p.push(
-                    SVector::<f64, 2>::new(x, z),
-                    SVector::zeros(),
-                    1000.0,
-                    m,
-                    Kind::Fluid,
-                    group::FLUID,
-                );
-            }
-            if sheet && (0.05..0.07).contains(&x) {
-                for k in 9..11 {
-                    let z = (k as f64 + 0.5) * DX;
-                    p.push(
-                        SVector::<f64, 2>::new(x, z),
-                        SVector::zeros(),
-                        1000.0,
-                        m,
-                        Kind::Fluid,
-                        group::FLUID,
-                    );
-                }
+                let at = SVector::<f64, 2>::new(x, z);
+                p.push(at, SVector::zeros(), 1000.0, m, Kind::Fluid, group::FLUID);
             }
         }
-        let body = BodyForce::gravity_only(9.81);
-        let rep = Repulsion::monaghan(DX, 1.0);
-        let prm = SolverOptions::default().params(Diffusion::Fourtakas, DX, 10.0, body, rep, None);
-        Simulation::new(prm, p).unwrap()
+        at_rest(p)
     }
 
     /// The far line only sets the face's slope: where its column is ambiguous (a sheet shorter
