@@ -83,7 +83,8 @@ def svg_plot(curves, title, path):
         f.write("\n".join(out) + "\n")
 
 # Which measurement (src/tank/gauge.rs MEASUREMENT; results/README.md lists what each changed) and
-# which session made each dx's runs: metrics.json does not record the measurement.
+# which session made each dx's runs, for runs made before metrics.json recorded its measurement
+# (session 20); where every run of a dx records it, the report reads it from there instead.
 MADE = {
     "5mm": "measurement v5, session 19; 3D in mixed precision, the default since session 18",
     "3.5mm": "measurement v3, session 10; 3D with `--precision mixed`",
@@ -187,7 +188,19 @@ def main():
     runs = {}
     for dxs_name in dxs:
         md.append(f"## dx = {dxs_name}\n")
-        if dxs_name in MADE:
+        recorded = set()
+        for design, _, _ in DESIGNS:
+            for dim in (3, 2):
+                mpath = os.path.join(root, f"{design}-{dim}d-{dxs_name}", "metrics.json")
+                if os.path.exists(mpath):
+                    with open(mpath) as f:
+                        recorded.add(json.load(f).get("measurement"))
+        if recorded and None not in recorded:
+            md.append(
+                f"Made with measurement {', '.join(sorted(recorded))} (as each run's "
+                "metrics.json records it).\n"
+            )
+        elif dxs_name in MADE:
             md.append(f"Made with {MADE[dxs_name]}.\n")
         md.append(
             "| design | dim | baffle volume (m^3) | particles | steps | wall time (s) | status | accel.: peak H/L | tau | "

@@ -78,6 +78,7 @@ fn eval_no_baffle_2d_writes_results_above_steady_tilt() {
         assert!(m.get(key).is_some(), "metrics.json lacks {key}");
     }
     assert_eq!(m["status"], "ok");
+    assert_eq!(m["measurement"], sloshing_opt::tank::gauge::MEASUREMENT);
     assert_eq!(m["dim"], 2);
     let steady = (0.035 + (1.6 / 9.81) * 0.370 / 2.0) / 0.370;
     let peak = m["peak_h_over_l"].as_f64().unwrap();

@@ -309,6 +309,13 @@ fn nelder_mead_search_spends_its_budget() {
     assert!(ran.iter().any(|r| r[3] == "1") && ran.iter().any(|r| r[3] == "2"));
     let report = std::fs::read_to_string(out.join("report.md")).unwrap();
     assert!(report.contains("Ranked candidates") && report.contains("Verification"));
+    // the header names the measurement and each stage's float type (2D: f64 by default)
+    let m = format!(
+        "measured with measurement {}",
+        sloshing_opt::tank::gauge::MEASUREMENT
+    );
+    assert!(report.contains(&m), "{m} not in the report");
+    assert_eq!(report.matches("(f64 force loop)").count(), 2);
 }
 
 /// Every ran candidate carries its baffle loads; a baffle force cap below every candidate's

@@ -533,6 +533,7 @@ pub fn run_search_with(
         order_held: v.order_held,
         best_verified: v.best,
         pareto: &pareto,
+        precisions: stage_precisions(&search, &base),
     };
     report::write_report(out, &search, &ctx, &base).map_err(SearchError::Io)?;
     Ok(SearchResult {

@@ -78,6 +78,9 @@ impl Sample {
 pub struct Metrics {
     /// design name
     pub design: String,
+    /// the version of the gauges and figures that made these numbers
+    /// ([`crate::tank::gauge::MEASUREMENT`]; results/README.md lists what each changed)
+    pub measurement: &'static str,
     /// 2 or 3
     pub dim: usize,
     /// particle spacing (m)
@@ -793,6 +796,7 @@ fn summarise<const D: usize>(
     }
     Metrics {
         design: design.name.clone(),
+        measurement: crate::tank::gauge::MEASUREMENT,
         dim: D,
         dx: geom.dx,
         h: params.h,

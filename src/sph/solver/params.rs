@@ -289,6 +289,14 @@ pub enum Precision {
 }
 
 impl Precision {
+    /// The name a file gives it (`f64`, `mixed`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Precision::F64 => "f64",
+            Precision::Mixed => "mixed",
+        }
+    }
+
     /// The precision of a run whose file does not name one: `mixed` in 3D, where the lanes
     /// make the force loop about 1.5x faster and the shipped designs' peak H/L and volume drift
     /// stay within 0.5 % of f64 (results/bench/README.md), and `f64` in 2D, where a particle
