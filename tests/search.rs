@@ -253,6 +253,38 @@ fn killed_search_resumes_without_duplicates() {
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // every verified candidate is written as the design it was verified as, and `eval` of
+    // that file repeats its verification row
+    let verified: Vec<&Vec<String>> = after
+        .iter()
+        .filter(|r| r[1] == "verification" && r[2].starts_with("verify-"))
+        .collect();
+    assert!(!verified.is_empty());
+    for r in verified {
+        let file = out.join("verified").join(format!("{}.toml", r[2]));
+        assert!(file.exists(), "{} missing", file.display());
+        let o = bin()
+            .args(["eval", "--quiet", "--json", "--out"])
+            .arg(dir.path().join(&r[2]))
+            .arg(&file)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let m: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        for key in [
+            "peak_h_over_l",
+            "integrated_sloshing",
+            "peak_surface_over_l",
+        ] {
+            let row: f64 = r[col(key)].parse().unwrap();
+            let got = m[key].as_f64().unwrap();
+            assert!(
+                (got - row).abs() <= 1e-6 * row.abs(),
+                "{}: {key} {got} against its verification row's {row}",
+                r[2]
+            );
+        }
+    }
 }
 
 /// Acceptance 4: impossible ranges are refused before any evaluation, naming the key.

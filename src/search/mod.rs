@@ -248,6 +248,8 @@ struct Verification {
     /// (screening row, verification row) of the top candidates, best first, then of the best
     /// candidates of other baffle counts
     verified: Vec<(usize, usize)>,
+    /// the design files of `verified` as they were verified
+    designs: Vec<Design>,
     /// (screening row, verification row) of the comparison designs
     compare: Vec<(usize, usize)>,
     /// the verified candidate with the lowest verification objective: (screening row,
@@ -407,11 +409,42 @@ fn verify(
     Ok(Verification {
         top,
         verified,
+        designs: set.into_iter().map(|(_, d, _)| d).collect(),
         compare: compare_verified,
         best,
         best_vtk,
         order_held,
     })
+}
+
+/// `verified/<name>.toml`: every verified candidate as the design file it was verified as
+/// (the verification dx and dimension, repaired as that dx builds it), so that any of them can
+/// be run again with `sloshing-opt eval` (to repeat its row, or with another dx).
+fn write_verified(
+    out: &Path,
+    search: &SearchFile,
+    rows: &[Row],
+    v: &Verification,
+) -> Result<(), SearchError> {
+    let dir = out.join("verified");
+    if v.designs.is_empty() {
+        return Ok(());
+    }
+    std::fs::create_dir_all(&dir)
+        .map_err(|e| SearchError::Io(format!("{}: {e}", dir.display())))?;
+    let vres = search.verification;
+    for (d, &(is, iv)) in v.designs.iter().zip(&v.verified) {
+        let mut d = d.clone();
+        d.description = format!(
+            "{} of search {} as verified (row {iv}: {}, objective {:.4} at dx = {} m, {}D; screening row {is}: objective {:.4})",
+            rows[is].design, search.name, rows[iv].status, rows[iv].objective, vres.dx, vres.dim, rows[is].objective
+        );
+        let text = toml::to_string(&d).map_err(|e| SearchError::Io(e.to_string()))?;
+        let p = dir.join(format!("{}.toml", d.name));
+        write_atomic(&p, text.as_bytes())
+            .map_err(|e| SearchError::Io(format!("{}: {e}", p.display())))?;
+    }
+    Ok(())
 }
 
 /// `best.toml` (the best verified candidate at the verification resolution, as verified) and
@@ -516,6 +549,7 @@ pub fn run_search_with(
     rows::write_pareto(out, &ev.rows, &pareto).map_err(SearchError::Io)?;
     // best.toml and best.vtk: the best verified candidate (the screening's best when nothing
     // could be verified)
+    write_verified(out, &search, &ev.rows, &v)?;
     let best = v.best.map(|(i, _)| i).or(best);
     if let Some(b) = best {
         let verified_row = v.best.map(|(_, iv)| &ev.rows[iv]);
