@@ -547,9 +547,9 @@ pub fn run_search_with(
     let v = verify(&mut ev, &ranked, &nobaffle, &compare, &refs)?;
     let pareto = pareto_front(&ev.rows, search.objective.baffle_force_cap);
     rows::write_pareto(out, &ev.rows, &pareto).map_err(SearchError::Io)?;
+    write_verified(out, &search, &ev.rows, &v)?;
     // best.toml and best.vtk: the best verified candidate (the screening's best when nothing
     // could be verified)
-    write_verified(out, &search, &ev.rows, &v)?;
     let best = v.best.map(|(i, _)| i).or(best);
     if let Some(b) = best {
         let verified_row = v.best.map(|(_, iv)| &ev.rows[iv]);
