@@ -22,6 +22,7 @@ import json
 import statistics
 import subprocess
 import sys
+import tomllib
 from pathlib import Path
 
 
@@ -29,16 +30,9 @@ def arg(name, default):
     return sys.argv[sys.argv.index(name) + 1] if name in sys.argv else default
 
 
-def toml_value(text, table, key):
-    """The number `key = x` of `[table]` in a design file written by the tool (flat tables)."""
-    inside = False
-    for line in text.splitlines():
-        line = line.strip()
-        if line.startswith("["):
-            inside = line == f"[{table}]"
-        elif inside and line.startswith(f"{key} ="):
-            return float(line.split("=", 1)[1])
-    raise KeyError(f"[{table}] {key}")
+def spread(v):
+    """Mean and sample standard deviation (0 for one value)."""
+    return statistics.mean(v), statistics.stdev(v) if len(v) > 1 else 0.0
 
 
 def main():
@@ -83,8 +77,8 @@ def main():
     for name in names:
         row = next(r for r in ver if r["design"] == name)
         design = search_dir / "verified" / f"{name}.toml"
-        text = design.read_text()
-        v1 = t_max * toml_value(text, "tank", "height") * toml_value(text, "tank", "width")
+        tank = tomllib.loads(design.read_text())["tank"]
+        v1 = t_max * tank["height"] * tank["width"]
         dx = float(row["dx"])
         volume = float(row["final_volume_m3"])
         figures = [{k: float(row[k]) for k in
@@ -100,14 +94,12 @@ def main():
             figures.append(json.loads(metrics.read_text()))
         js = [parts(m, volume, v1) for m in figures]
         j = [x[0] for x in js]
-        mean = statistics.mean(j)
-        std = statistics.stdev(j) if len(j) > 1 else 0.0
+        mean, std = spread(j)
         pk = [x[1] for x in js]
         sl = [x[2] for x in js]
 
         def ms(v):
-            m = statistics.mean(v)
-            s = statistics.stdev(v) if len(v) > 1 else 0.0
+            m, s = spread(v)
             return f"{m:.4f} ({100 * s / m:.1f} %)"
 
         lines.append(

@@ -278,11 +278,7 @@ fn killed_search_resumes_without_duplicates() {
         ] {
             let row: f64 = r[col(key)].parse().unwrap();
             let got = m[key].as_f64().unwrap();
-            assert!(
-                (got - row).abs() <= 1e-6 * row.abs(),
-                "{}: {key} {got} against its verification row's {row}",
-                r[2]
-            );
+            assert_eq!(got, row, "{}: {key} against its verification row", r[2]);
         }
     }
 }

@@ -426,10 +426,10 @@ fn write_verified(
     rows: &[Row],
     v: &Verification,
 ) -> Result<(), SearchError> {
-    let dir = out.join("verified");
     if v.designs.is_empty() {
         return Ok(());
     }
+    let dir = out.join("verified");
     std::fs::create_dir_all(&dir)
         .map_err(|e| SearchError::Io(format!("{}: {e}", dir.display())))?;
     let vres = search.verification;
@@ -439,12 +439,15 @@ fn write_verified(
             "{} of search {} as verified (row {iv}: {}, objective {:.4} at dx = {} m, {}D; screening row {is}: objective {:.4})",
             rows[is].design, search.name, rows[iv].status, rows[iv].objective, vres.dx, vres.dim, rows[is].objective
         );
-        let text = toml::to_string(&d).map_err(|e| SearchError::Io(e.to_string()))?;
-        let p = dir.join(format!("{}.toml", d.name));
-        write_atomic(&p, text.as_bytes())
-            .map_err(|e| SearchError::Io(format!("{}: {e}", p.display())))?;
+        write_design(&dir.join(format!("{}.toml", d.name)), &d)?;
     }
     Ok(())
+}
+
+/// A design as a TOML file that `eval` runs, written atomically.
+fn write_design(p: &Path, d: &Design) -> Result<(), SearchError> {
+    let text = toml::to_string(d).map_err(|e| SearchError::Io(e.to_string()))?;
+    write_atomic(p, text.as_bytes()).map_err(|e| SearchError::Io(format!("{}: {e}", p.display())))
 }
 
 /// `best.toml` (the best verified candidate at the verification resolution, as verified) and
@@ -477,10 +480,7 @@ fn write_best(
             search.name, row.objective, sres.dx, sres.dim
         ),
     };
-    let text = toml::to_string(&d).map_err(|e| SearchError::Io(e.to_string()))?;
-    let p = out.join("best.toml");
-    write_atomic(&p, text.as_bytes())
-        .map_err(|e| SearchError::Io(format!("{}: {e}", p.display())))?;
+    write_design(&out.join("best.toml"), &d)?;
     if let Some(bytes) = best_vtk {
         let p = out.join("best.vtk");
         write_atomic(&p, &bytes).map_err(|e| SearchError::Io(format!("{}: {e}", p.display())))?;
