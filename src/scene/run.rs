@@ -36,6 +36,11 @@ pub struct RunSummary {
     pub max_volume_drift: f64,
     /// speed of sound (m/s)
     pub c0: f64,
+    /// the float type the force loop computed its pairs in (`f64` or `mixed`, the scene's
+    /// `[solver] precision` or its dimension's default; f64 with repulsive particles); absent
+    /// when the run could not start
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub precision: Option<crate::sph::solver::Precision>,
     /// ok or unstable
     pub status: String,
     /// diagnosis
@@ -186,21 +191,28 @@ fn run_dim<const D: usize>(
     crate::io::vtk::clear_frames(&out_dir.join("frames"))
         .map_err(|e| SceneError::Io(format!("{}: {e}", out_dir.join("frames").display())))?;
     let mut frames = FrameSeries::new(out_dir.join("frames"));
-    let outcome = match Simulation::new(prep.params, prep.particles) {
-        Err(e) => Outcome {
-            steps: 0,
-            time: 0.0,
-            max_drift: 0.0,
-            failure: Some(e.to_string()),
-        },
-        Ok(mut sim) => simulate(
-            scene,
-            &mut sim,
-            &mut table,
-            &mut sensors,
-            &mut frames,
-            quiet,
-        )?,
+    let (outcome, precision) = match Simulation::new(prep.params, prep.particles) {
+        Err(e) => (
+            Outcome {
+                steps: 0,
+                time: 0.0,
+                max_drift: 0.0,
+                failure: Some(e.to_string()),
+            },
+            None,
+        ),
+        Ok(mut sim) => {
+            let precision = sim.params.precision;
+            let outcome = simulate(
+                scene,
+                &mut sim,
+                &mut table,
+                &mut sensors,
+                &mut frames,
+                quiet,
+            )?;
+            (outcome, Some(precision))
+        }
     };
     if !table.is_empty() {
         let p = out_dir.join("probes.csv");
@@ -227,6 +239,7 @@ fn run_dim<const D: usize>(
         wall_seconds: started.elapsed().as_secs_f64(),
         max_volume_drift: outcome.max_drift,
         c0,
+        precision,
         status: if outcome.failure.is_some() {
             "unstable".into()
         } else {
