@@ -77,6 +77,10 @@ def run(binary, out, precision, k, threads):
             cmd += ["--threads", threads]
         subprocess.run(cmd, check=True)
     summary = json.loads((folder / "summary.json").read_text())
+    # summary.json names the precision since session 21 (older runs: the scene file says it)
+    ran = summary.get("precision", precision)
+    if ran != precision:
+        raise SystemExit(f"{folder}: ran in {ran}, not {precision}")
     tn, pn = math.sqrt(G / H), RHO0 * G * H
     rows = list(csv.DictReader(open(folder / "sensors.csv")))
     c1 = [(float(r["t"]) * tn, float(r["P1"]) / pn) for r in rows]
