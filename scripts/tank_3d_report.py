@@ -87,7 +87,7 @@ def svg_plot(curves, title, path):
 # (session 20); where every run of a dx records it, the report reads it from there instead.
 MADE = {
     "5mm": "measurement v5, session 19; 3D in mixed precision, the default since session 18",
-    "3.5mm": "measurement v3, session 10; 3D with `--precision mixed`",
+    "3.5mm": "measurement v5, session 21; 3D in mixed precision, the default since session 18",
 }
 
 
