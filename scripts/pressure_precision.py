@@ -59,6 +59,8 @@ def figures(curve, peak_window, mean_window):
 
 def noise(curve, window):
     v = [p[1] for p in curve if window[0] <= p[0] <= window[1]]
+    if len(v) < 2:
+        return math.nan  # a run that stopped before the window
     return math.sqrt(sum((b - a) ** 2 for a, b in zip(v, v[1:])) / (len(v) - 1))
 
 
