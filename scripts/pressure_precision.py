@@ -27,14 +27,12 @@ import subprocess
 import sys
 from pathlib import Path
 
+from ensemble_tools import arg, spread, write_table
+
 SCENE = Path("designs/validation/pressure-3d.toml")
 H, G, RHO0 = 0.6, 9.81, 1000.0
 IMPACT, AFTER, RUNUP, SECOND = (2.0, 3.5), (3.5, 5.0), (4.0, 6.5), (5.5, 6.5)
 PRECISIONS = ("f64", "mixed")
-
-
-def arg(name, default):
-    return sys.argv[sys.argv.index(name) + 1] if name in sys.argv else default
 
 
 def interpolate(curve, t):
@@ -137,14 +135,11 @@ def main():
     for key in keys[:9]:
         a = [r[key] for r in runs["f64"]]
         b = [r[key] for r in runs["mixed"]]
-        (ma, sa), (mb, sb) = ((statistics.mean(v), statistics.stdev(v) if n > 1 else 0.0)
-                              for v in (a, b))
+        (ma, sa), (mb, sb) = spread(a), spread(b)
         pooled = math.sqrt((sa * sa + sb * sb) / 2)
         z = f"{(mb - ma) / pooled:+.1f}" if pooled > 0 else "-"
         lines.append(f"| {key} | {ma:.4g} ({sa:.2g}) | {mb:.4g} ({sb:.2g}) | {mb - ma:+.3g} | {z} |")
-    text = "\n".join(lines) + "\n"
-    (out / "ensemble.md").write_text(text)
-    print(text)
+    write_table(out / "ensemble.md", lines)
     return 0
 
 

@@ -19,20 +19,12 @@ Each run's folder is OUT_DIR/<design>-p<k>; a run whose metrics.json exists is n
 """
 import csv
 import json
-import statistics
 import subprocess
 import sys
 import tomllib
 from pathlib import Path
 
-
-def arg(name, default):
-    return sys.argv[sys.argv.index(name) + 1] if name in sys.argv else default
-
-
-def spread(v):
-    """Mean and sample standard deviation (0 for one value)."""
-    return statistics.mean(v), statistics.stdev(v) if len(v) > 1 else 0.0
+from ensemble_tools import arg, spread, write_table
 
 
 def main():
@@ -107,9 +99,7 @@ def main():
             f"{std:.4f} ({100 * std / mean:.1f} %) | {min(j):.4f}..{max(j):.4f} | {ms(pk)} | "
             f"{ms(sl)} | {len(j)} |"
         )
-    text = "\n".join(lines) + "\n"
-    (out / "ensemble.md").write_text(text)
-    print(text)
+    write_table(out / "ensemble.md", lines)
     return 0
 
 
