@@ -29,9 +29,9 @@ fn cube_scene_from_lsprepost_file_runs_and_writes_frames() {
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     assert_eq!(s["status"], "ok");
     assert_eq!(s["fluid_particles"], 1000);
-    // the summary names the force loop's float type: a 3D scene without `precision` takes
-    // the 3D default
-    assert_eq!(s["precision"], "mixed");
+    // the summary names the force loop's float type: a scene without `precision` computes
+    // in f64, in 3D too
+    assert_eq!(s["precision"], "f64");
     let total = 1000 + s["boundary_particles"].as_u64().unwrap() as usize;
     assert!((s["end_time"].as_f64().unwrap() - 0.6).abs() < 1e-9);
     // probes: the column falls (it starts 1.5 m high) and the front spreads past the cube's edge

@@ -10,7 +10,7 @@ use crate::io::input::DesignError;
 use crate::sph::options::SolverOptions;
 use crate::sph::particles::{group, Kind, Particles};
 use crate::sph::solver::{
-    BodyForce, Diffusion, Domain, MovingBody, Plane, Repulsion, SimParams, Wall,
+    BodyForce, Diffusion, Domain, MovingBody, Plane, Precision, Repulsion, SimParams, Wall,
 };
 use nalgebra::SVector;
 use std::path::{Path, PathBuf};
@@ -628,8 +628,13 @@ impl Scene {
             .expected_speed
             .unwrap_or((2.0 * g_eff * (zmax - zmin).max(dx)).sqrt() + vmax0);
         let c0 = s.c0.unwrap_or(s.c0_factor * v_exp);
+        // f64 unless the file names a precision, in 3D too (designs take `mixed` there): on
+        // the 3D dam break against a wall, mixed reaches the wall sensor 1.2-4.4 % later than
+        // f64 in every one of three runs each (results/validation/pressure-3d/precision),
+        // and a scene's impact timing is what it is run for
         let s = &SolverOptions {
             h_ratio: h_ratio_from_file.map(|h| h.0).unwrap_or(s.h_ratio),
+            precision: Some(s.precision.unwrap_or(Precision::F64)),
             ..s.clone()
         };
         // Fourtakas, as for designs: on the dam break's wall pressure it gives the first impact

@@ -469,6 +469,26 @@ mod tests {
         toml::from_str::<Scene>(&text).map_err(|e| e.to_string())
     }
 
+    /// A scene computes in f64 unless its file names a precision, in 3D too (designs take
+    /// mixed in 3D); `precision = "mixed"` is honoured.
+    #[test]
+    fn scenes_default_to_f64_in_every_dimension() {
+        use crate::sph::solver::Precision;
+        let fluid3 = "[[box]]\nkind = \"fluid\"\nmin = [0.0, 0.0, 0.0]\nmax = [0.05, 0.05, 0.05]\n";
+        let three = |extra: &str| {
+            let text = format!("dim = 3\ndx = 0.01\nend_time = 0.1\n{fluid3}{extra}");
+            let s: Scene = toml::from_str(&text).unwrap();
+            s.prepare::<3>(Path::new(".")).unwrap().params.precision
+        };
+        assert_eq!(three(""), Precision::F64);
+        assert_eq!(three("[solver]\nprecision = \"mixed\"\n"), Precision::Mixed);
+        let s = scene("[[box]]\nkind = \"fluid\"\nmin = [0.0, 0.0]\nmax = [0.05, 0.05]\n").unwrap();
+        assert_eq!(
+            s.prepare::<2>(Path::new(".")).unwrap().params.precision,
+            Precision::F64
+        );
+    }
+
     /// `[solver]` keys of a scene have the ranges of design files.
     #[test]
     fn scene_solver_options_are_checked() {

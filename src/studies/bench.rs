@@ -84,6 +84,9 @@ fn dambreak_case() -> Result<(SimParams<3>, Particles<3>), String> {
     let (l, w, h) = (1.6, 0.67, 0.4);
     let solver = crate::sph::options::SolverOptions {
         h_ratio: 1.73,
+        // as the measured runs were made: mixed, as DualSPHysics computes in f32 (a scene
+        // would take f64; `--precision f64` times that)
+        precision: Some(crate::sph::solver::Precision::Mixed),
         ..Default::default()
     };
     let scene = Scene {

@@ -272,8 +272,8 @@ pub struct SimParams<const D: usize> {
 }
 
 /// The float type the force loop computes its pairs in. Positions, the integration and every
-/// sum over a particle's pairs stay f64 in both. No `Default`: a run that names none takes
-/// [`Precision::default_for`] its dimension.
+/// sum over a particle's pairs stay f64 in both. No `Default`: a design that names none takes
+/// [`Precision::default_for`] its dimension, a scene f64 (`scene::build`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Precision {
@@ -297,7 +297,7 @@ impl Precision {
         }
     }
 
-    /// The precision of a run whose file does not name one: `mixed` in 3D, where the lanes
+    /// The precision of a design whose file does not name one: `mixed` in 3D, where the lanes
     /// make the force loop about 1.5x faster and the shipped designs' peak H/L and volume drift
     /// stay within 0.5 % of f64 (results/bench/README.md), and `f64` in 2D, where a particle
     /// has too few pairs to fill the lanes and f64 is the faster of the two.
