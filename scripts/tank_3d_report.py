@@ -6,6 +6,11 @@ Every figure comes from the runs' metrics.json and timeseries.csv; the runs are 
 library only.
 
 Usage: python3 scripts/tank_3d_report.py [RESULTS_DIR]   (default results/tank-3d)
+
+The walls are named from each run's metrics.json (`boundary`; runs made before it was recorded,
+session 23, are DBC's, the default then): results/tank-3d holds the DBC runs,
+results/tank-3d-mdbc the same designs with mDBC walls (`DESIGN_DIR=designs/convergence/mdbc
+OUT_DIR=results/tank-3d-mdbc scripts/tank_3d_runs.sh DX`).
 """
 
 import csv
@@ -37,6 +42,32 @@ def load(folder):
     with open(os.path.join(folder, "timeseries.csv")) as f:
         rows = [(float(r["tau"]), float(r["h_over_l"])) for r in csv.DictReader(f)]
     return m, rows
+
+
+# how the report names each boundary model of metrics.json's `boundary`, and the runs' command
+WALLS = {
+    "fixed-particles": ("DBC walls, the default", "designs", "the DBC wall's gap (the liquid stands about half a dx off it)"),
+    "mdbc": (
+        "mDBC walls (`[solver] boundary = \"mdbc\"`: the shipped designs as copied into "
+        "designs/convergence/mdbc/, nothing else changed)",
+        "designs/convergence/mdbc",
+        "the mDBC wall layer (the liquid takes its density at the ghost nodes and comes closer "
+        "to the face than with DBC)",
+    ),
+}
+
+
+def walls_of(root):
+    """The boundary model of every run under root (metrics.json's `boundary`, DBC if absent)."""
+    found = set()
+    for name in sorted(os.listdir(root)):
+        mpath = os.path.join(root, name, "metrics.json")
+        if os.path.exists(mpath):
+            with open(mpath) as f:
+                found.add(json.load(f).get("boundary", "fixed-particles"))
+    if len(found) != 1 or next(iter(found)) not in WALLS:
+        sys.exit(f"{root}: the runs' walls are {sorted(found)}; one report takes one model of {sorted(WALLS)}")
+    return next(iter(found))
 
 
 def phase(m, name):
@@ -96,7 +127,7 @@ def rel(a, b):
     return f"{100.0 * (a - b) / b:+.1f} %" if b else "-"
 
 
-def comparison(runs, dxs):
+def comparison(runs, dxs, walls):
     """The 3D-against-2D and the 5-against-3.5 mm differences, from the runs' metrics."""
     out = ["## 3D against 2D\n"]
     out.append(
@@ -120,8 +151,8 @@ def comparison(runs, dxs):
             )
     out.append(
         "\nWhere they differ and why: the 2D model has no side walls (an infinitely wide tank), "
-        "the 3D one has two, each with the DBC wall's gap (the liquid stands about half a dx off "
-        "it) and the shear of its wall layer, which the table's differences include; and holes "
+        f"the 3D one has two, each with {WALLS[walls][2]} "
+        "and the shear of its wall layer, which the table's differences include; and holes "
         "are real only in 3D: in 2D a row of holes is a "
         "slot of the same open area per width, which the generator refuses below dx (the seed's "
         "perforated baffles at 5 and 3.5 mm), so that design has no 2D counterpart here.\n"
@@ -161,6 +192,14 @@ def comparison(runs, dxs):
 
 def main():
     root = sys.argv[1] if len(sys.argv) > 1 else "results/tank-3d"
+    walls = walls_of(root)
+    wall_text, design_dir, _ = WALLS[walls]
+    env = (
+        ""
+        if (design_dir, root) == ("designs", "results/tank-3d")
+        else f"DESIGN_DIR={design_dir} OUT_DIR={root} "
+    )
+    report_arg = "" if root == "results/tank-3d" else f" {root}"
     dxs = sorted(
         {
             name.rsplit("-", 1)[1]
@@ -174,15 +213,15 @@ def main():
         "a = 1.6 m/s^2 for 1 s, then 1.5 s free: end 2.5 s) run by `sloshing-opt eval` in 3D and in "
         "2D at the same dx (heights at the wall faces extrapolated from gauge lines 15 and 30 mm off "
         "them, each reading the liquid column standing on the floor; the exact tank at every dx; "
-        "Fourtakas diffusion; DBC walls, the default; each dx's section names the measurement "
-        "version that made it). Runs: `scripts/tank_3d_runs.sh 0.005 0.0035` (each line is "
-        "`sloshing-opt eval designs/<design>.toml --dim D --dx DX --out "
-        "results/tank-3d/<design>-<D>d-<DX>`); this report: `python3 scripts/tank_3d_report.py`. "
+        f"Fourtakas diffusion; {wall_text}; each dx's section names the measurement "
+        f"version that made it). Runs: `{env}scripts/tank_3d_runs.sh {' '.join(f'{float(d[:-2]) / 1000:g}' for d in reversed(dxs))}` (each line is "
+        f"`sloshing-opt eval {design_dir}/<design>.toml --dim D --dx DX --out "
+        f"{root}/<design>-<D>d-<DX>`); this report: `python3 scripts/tank_3d_report.py{report_arg}`. "
         "A dim marked `mixed` ran the f32 force loop (the 3D default), which reproduces the "
         "f64 peak H/L and volume drift of these designs within 0.5 % at 5 mm, and the integrated "
         "sloshing within its sensitivity to a 1e-7 change of dx (results/bench/precision.md). "
-        "Wall times are of this 2-core machine, measured while other work (tests, builds) shared "
-        "the cores at times: upper bounds.\n"
+        "Wall times are of this 2-core machine (the DBC runs of sessions 19 and 21 were measured "
+        "while other work, tests and builds, shared the cores at times: upper bounds).\n"
     )
     colours = ["#1f77b4", "#d62728", "#2ca02c"]
     runs = {}
@@ -245,7 +284,7 @@ def main():
         plot = f"hl_tau_{dxs_name}.svg"
         svg_plot(curves, f"H/L against tau, dx = {dxs_name} (solid 3D, dashed 2D)", os.path.join(root, plot))
         md.append(f"\n![H/L against tau at dx = {dxs_name}]({plot})\n")
-    md.extend(comparison(runs, dxs))
+    md.extend(comparison(runs, dxs, walls))
     with open(os.path.join(root, "report.md.tmp"), "w") as f:
         f.write("\n".join(md) + "\n")
     os.replace(os.path.join(root, "report.md.tmp"), os.path.join(root, "report.md"))

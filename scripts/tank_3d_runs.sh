@@ -6,6 +6,9 @@
 # PRECISION=f64 or mixed in the environment runs the 3D evaluations with `--precision P`
 # (unset: the solver's default, mixed in 3D since session 18, the f32 force loop, about 1.7x
 # faster in 3D: results/bench/precision.md; the report prints each run's precision).
+# DESIGN_DIR (default designs) is where the design files are read, OUT_DIR (default
+# results/tank-3d) where the runs go: DESIGN_DIR=designs/convergence/mdbc
+# OUT_DIR=results/tank-3d-mdbc runs the same designs with mDBC walls (session 23).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bin=${SLOSHING_OPT:-target/release/sloshing-opt}
@@ -17,7 +20,7 @@ for dx in "${@:-0.005}"; do
       # refused with the reason and left out of the report
       extra=()
       if [ "$dim" = 3 ] && [ -n "${PRECISION:-}" ]; then extra=(--precision "$PRECISION"); fi
-      "$bin" eval "designs/$d.toml" --dim "$dim" --dx "$dx" --quiet "${extra[@]}" --out "results/tank-3d/$d-${dim}d-$mm" ||
+      "$bin" eval "${DESIGN_DIR:-designs}/$d.toml" --dim "$dim" --dx "$dx" --quiet "${extra[@]}" --out "${OUT_DIR:-results/tank-3d}/$d-${dim}d-$mm" ||
         echo "$d ${dim}D at dx = $dx: refused (exit $?), not in the report"
     done
   done

@@ -79,6 +79,8 @@ fn eval_no_baffle_2d_writes_results_above_steady_tilt() {
     }
     assert_eq!(m["status"], "ok");
     assert_eq!(m["measurement"], sloshing_opt::tank::gauge::MEASUREMENT);
+    // the walls' model is recorded (the shipped designs name none: DBC, the default)
+    assert_eq!(m["boundary"], "fixed-particles");
     assert_eq!(m["dim"], 2);
     let steady = (0.035 + (1.6 / 9.81) * 0.370 / 2.0) / 0.370;
     let peak = m["peak_h_over_l"].as_f64().unwrap();
@@ -322,6 +324,66 @@ fn convergence_writes_ladder_ranking_and_resumes() {
     // bad input
     let st = args(&["--density", "sum"]).status().unwrap();
     assert_eq!(st.code(), Some(2));
+}
+
+/// The designs of the convergence study with mDBC walls (`designs/convergence/mdbc/`) are
+/// their originals (`designs/` or `designs/convergence/`, same file name) with mDBC walls and
+/// nothing else changed, so the two studies compare the boundary alone.
+#[test]
+fn mdbc_convergence_designs_are_their_originals_with_mdbc_walls() {
+    use sloshing_opt::sph::options::BoundaryMethod;
+    use sloshing_opt::tank::design::Design;
+    let dir = root().join("designs/convergence/mdbc");
+    let mut n = 0;
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let p = entry.unwrap().path();
+        if p.extension().is_none_or(|e| e != "toml") {
+            continue;
+        }
+        let name = p.file_name().unwrap();
+        let original = [root().join("designs"), root().join("designs/convergence")]
+            .into_iter()
+            .map(|d| d.join(name))
+            .find(|o| o.exists())
+            .unwrap_or_else(|| panic!("{}: no original of that name", p.display()));
+        let mut copy = Design::from_file(&p).unwrap();
+        let original = Design::from_file(&original).unwrap();
+        assert_eq!(
+            copy.solver.boundary,
+            BoundaryMethod::Mdbc,
+            "{}",
+            p.display()
+        );
+        assert_eq!(original.solver.boundary, BoundaryMethod::default());
+        copy.solver.boundary = original.solver.boundary;
+        assert_eq!(copy, original, "{}", p.display());
+        n += 1;
+    }
+    assert_eq!(n, 6, "the six designs of the convergence study");
+    // and metrics.json says which walls made the figures
+    let out = tempfile::tempdir().unwrap();
+    let st = bin()
+        .args([
+            "eval",
+            "designs/convergence/mdbc/rajagounder-no-baffle.toml",
+            "--dim",
+            "2",
+            "--dx",
+            "0.01",
+            "--end-time",
+            "0.02",
+            "--quiet",
+            "--out",
+        ])
+        .arg(out.path())
+        .current_dir(root())
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.path().join("metrics.json")).unwrap())
+            .unwrap();
+    assert_eq!(m["boundary"], "mdbc");
 }
 
 /// `eval --precision mixed` runs the mixed-precision force loop and says so in metrics.json;

@@ -94,6 +94,8 @@ pub struct Metrics {
     /// the float type of the force loop's pairs (`f64` or `mixed`; a run with repulsive
     /// particles computes in f64 whatever it asked for)
     pub precision: crate::sph::solver::Precision,
+    /// the walls' and baffles' model (`[solver] boundary`: `fixed-particles`, DBC, or `mdbc`, ...)
+    pub boundary: crate::sph::options::BoundaryMethod,
     /// speed of sound used (m/s)
     pub c0: f64,
     /// fluid particles
@@ -803,6 +805,7 @@ fn summarise<const D: usize>(
         kernel: params.kernel.name().into(),
         density: params.density.name().into(),
         precision: params.precision,
+        boundary: design.solver.boundary,
         c0: params.eos.c0,
         fluid_particles: n_fluid,
         boundary_particles: n_boundary,
