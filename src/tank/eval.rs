@@ -94,7 +94,7 @@ pub struct Metrics {
     /// the float type of the force loop's pairs (`f64` or `mixed`; a run with repulsive
     /// particles computes in f64 whatever it asked for)
     pub precision: crate::sph::solver::Precision,
-    /// the walls' and baffles' model (`[solver] boundary`: `fixed-particles`, DBC, or `mdbc`, ...)
+    /// the walls' and baffles' model (`[solver] boundary`, e.g. `fixed-particles` for DBC, `mdbc`)
     pub boundary: crate::sph::options::BoundaryMethod,
     /// speed of sound used (m/s)
     pub c0: f64,
