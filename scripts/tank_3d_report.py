@@ -18,6 +18,8 @@ import json
 import os
 import sys
 
+from reading_jumps import JUMP_FACTOR, reading_jump
+
 DESIGNS = [
     ("rajagounder-no-baffle", "no baffle", "no baffle"),
     ("rajagounder-two-baffles", "two full-height baffles", "two baffles"),
@@ -248,6 +250,7 @@ def main():
         )
         md.append("|" + "---|" * 18)
         curves = []
+        jumps = []
         for k, (design, label, short) in enumerate(DESIGNS):
             have_3d = False
             for dim in (3, 2):
@@ -281,6 +284,21 @@ def main():
                 curves.append(
                     (f"{short} {dim}D", colours[k], "" if dim == 3 else "5,3", rows)
                 )
+                jump = reading_jump(os.path.join(root, f"{design}-{dim}d-{dxs_name}", "timeseries.csv"))
+                if jump:
+                    t, _, dh, dt, v = jump
+                    jumps.append(
+                        f"{label} {dim}D, {m['peak_h_over_l']:.4f} at t = {t:.3f} s: +{dh * 1000:.1f} mm "
+                        f"in {dt * 1000:.1f} ms, the fastest particle at {v:.2f} m/s"
+                    )
+        md.append(
+            "\nWhole-run peaks read at a jump of the right wall's height (its last rise faster than "
+            f"{JUMP_FACTOR:g}x the fastest particle: liquid above a gap joining the column a gauge "
+            "line reads, and the face extrapolation running past a crest that stands off the wall, "
+            "docs/experiments/README.md, \"The no-baffle tank's free-phase jump\"): "
+            + ("; ".join(jumps) if jumps else "none")
+            + "."
+        )
         plot = f"hl_tau_{dxs_name}.svg"
         svg_plot(curves, f"H/L against tau, dx = {dxs_name} (solid 3D, dashed 2D)", os.path.join(root, plot))
         md.append(f"\n![H/L against tau at dx = {dxs_name}]({plot})\n")

@@ -328,16 +328,33 @@ fn convergence_writes_ladder_ranking_and_resumes() {
 
 /// The designs of the convergence study with mDBC walls (`designs/convergence/mdbc/`) are
 /// their originals (`designs/` or `designs/convergence/`, same file name) with mDBC walls and
-/// nothing else changed, so the two studies compare the boundary alone.
+/// nothing else changed, so the two studies compare the boundary alone; the search file there
+/// (`designs.toml`) is the shipped search `designs/designs.toml` with only its name changed, so
+/// its base, comparison and volume-cap designs are the mDBC copies of the shipped ones.
 #[test]
 fn mdbc_convergence_designs_are_their_originals_with_mdbc_walls() {
+    use sloshing_opt::search::SearchFile;
     use sloshing_opt::sph::options::BoundaryMethod;
     use sloshing_opt::tank::design::Design;
     let dir = root().join("designs/convergence/mdbc");
     let mut n = 0;
+    let mut searches = 0;
     for entry in std::fs::read_dir(&dir).unwrap() {
         let p = entry.unwrap().path();
         if p.extension().is_none_or(|e| e != "toml") {
+            continue;
+        }
+        if p.file_name().unwrap() == "designs.toml" {
+            let (mut mine, base, compare) = SearchFile::load(&p).unwrap();
+            let (shipped, _, _) = SearchFile::load(&root().join("designs/designs.toml")).unwrap();
+            assert_eq!(mine.name, "designs-mdbc", "its own results folder");
+            assert_eq!(base.solver.boundary, BoundaryMethod::Mdbc);
+            assert!(compare
+                .iter()
+                .all(|d| d.solver.boundary == BoundaryMethod::Mdbc));
+            mine.name = shipped.name.clone();
+            assert_eq!(mine, shipped, "{}", p.display());
+            searches += 1;
             continue;
         }
         let name = p.file_name().unwrap();
@@ -360,6 +377,7 @@ fn mdbc_convergence_designs_are_their_originals_with_mdbc_walls() {
         n += 1;
     }
     assert_eq!(n, 6, "the six designs of the convergence study");
+    assert_eq!(searches, 1, "the search with mDBC walls");
     // and metrics.json says which walls made the figures
     let out = tempfile::tempdir().unwrap();
     let st = bin()

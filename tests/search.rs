@@ -344,6 +344,10 @@ fn nelder_mead_search_spends_its_budget() {
     );
     assert!(report.contains(&m), "{m} not in the report");
     assert_eq!(report.matches("(f64 force loop)").count(), 2);
+    // and the walls every candidate ran with (the base design's: the default here)
+    let b = sloshing_opt::sph::options::BoundaryMethod::default();
+    let w = format!("; {} (`[solver] boundary = \"{}\"`", b.walls(), b.key());
+    assert!(report.contains(&w), "{w} not in the report");
 }
 
 /// Every ran candidate carries its baffle loads; a baffle force cap below every candidate's

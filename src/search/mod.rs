@@ -568,6 +568,7 @@ pub fn run_search_with(
         best_verified: v.best,
         pareto: &pareto,
         precisions: stage_precisions(&search, &base),
+        boundary: base.solver.boundary,
     };
     report::write_report(out, &search, &ctx, &base).map_err(SearchError::Io)?;
     Ok(SearchResult {

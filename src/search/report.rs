@@ -37,6 +37,8 @@ pub(super) struct ReportInput<'a> {
     pub pareto: &'a [usize],
     /// the float type of the force loop of the screening and the verification runs
     pub precisions: [crate::sph::solver::Precision; 2],
+    /// the walls and baffles of every run (the base design's, which every candidate inherits)
+    pub boundary: crate::sph::options::BoundaryMethod,
 }
 
 /// Figure 1: H/L against tau of the references and the best candidate.
@@ -261,10 +263,11 @@ fn header(s: &mut String, search: &SearchFile, x: &ReportInput) {
     let _ = writeln!(s, "# Search `{}`\n", search.name);
     let _ = writeln!(
         s,
-        "Method {:?}, budget {} candidates, seed {}, screening {}D dx = {} m ({} force loop), verification {}D dx = {} m ({} force loop); measured with measurement {} (the versions: results/README.md). Reproduce with `sloshing-opt search <file>`.\n",
+        "Method {:?}, budget {} candidates, seed {}, screening {}D dx = {} m ({} force loop), verification {}D dx = {} m ({} force loop); {} (`[solver] boundary = \"{}\"` of the base design, which every candidate inherits); measured with measurement {} (the versions: results/README.md). Reproduce with `sloshing-opt search <file>`.\n",
         search.method, search.budget, search.seed, search.screening.dim, search.screening.dx,
         x.precisions[0].name(), search.verification.dim, search.verification.dx,
-        x.precisions[1].name(), crate::tank::gauge::MEASUREMENT
+        x.precisions[1].name(), x.boundary.walls(), x.boundary.key(),
+        crate::tank::gauge::MEASUREMENT
     );
     let o = &search.objective;
     let _ = writeln!(

@@ -25,6 +25,28 @@ pub enum BoundaryMethod {
     Mdbc,
 }
 
+impl BoundaryMethod {
+    /// The key's value in a `[solver]` table (`boundary = "..."`).
+    pub fn key(self) -> &'static str {
+        match self {
+            BoundaryMethod::FixedParticles => "fixed-particles",
+            BoundaryMethod::Repulsive => "repulsive",
+            BoundaryMethod::Reflective => "reflective",
+            BoundaryMethod::Mdbc => "mdbc",
+        }
+    }
+
+    /// How a report names the walls this model makes.
+    pub fn walls(self) -> &'static str {
+        match self {
+            BoundaryMethod::FixedParticles => "DBC walls (fixed boundary particles)",
+            BoundaryMethod::Repulsive => "repulsive-particle walls",
+            BoundaryMethod::Reflective => "reflective walls",
+            BoundaryMethod::Mdbc => "mDBC walls",
+        }
+    }
+}
+
 /// Solver options. All have defaults.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
@@ -173,6 +195,26 @@ impl SolverOptions {
             precision: self.precision.unwrap_or(Precision::default_for(D)),
             shifting: self.shifting.unwrap_or(0.0),
             ghosts: Vec::new(),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::BoundaryMethod;
+
+    /// `key()` is the value a `[solver]` table takes (the serde name), for every model.
+    #[test]
+    fn boundary_keys_are_the_file_values() {
+        for b in [
+            BoundaryMethod::FixedParticles,
+            BoundaryMethod::Repulsive,
+            BoundaryMethod::Reflective,
+            BoundaryMethod::Mdbc,
+        ] {
+            assert_eq!(serde_json::to_value(b).unwrap(), b.key());
+            let back: BoundaryMethod = serde_json::from_value(b.key().into()).unwrap();
+            assert_eq!(back, b);
         }
     }
 }
