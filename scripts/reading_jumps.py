@@ -27,7 +27,12 @@ def reading_jump(path, column="h_right"):
     """(t, peak height, rise in m, seconds, fastest particle in m/s) when the peak of `column`
     in the timeseries at `path` is read at a jump, else None."""
     with open(path) as f:
-        rows = [(float(r["t"]), float(r[column]), float(r["max_speed"])) for r in csv.DictReader(f)]
+        return jump_at_peak([(float(r["t"]), float(r[column]), float(r["max_speed"]))
+                             for r in csv.DictReader(f)])
+
+
+def jump_at_peak(rows):
+    """`reading_jump` of samples (t, height, max_speed) already read."""
     if len(rows) < 2:
         return None
     k = max(range(len(rows)), key=lambda i: rows[i][1])

@@ -18,7 +18,7 @@ import json
 import os
 import sys
 
-from reading_jumps import JUMP_FACTOR, reading_jump
+from reading_jumps import JUMP_FACTOR, jump_at_peak
 
 DESIGNS = [
     ("rajagounder-no-baffle", "no baffle", "no baffle"),
@@ -42,8 +42,10 @@ def load(folder):
     with open(mpath) as f:
         m = json.load(f)
     with open(os.path.join(folder, "timeseries.csv")) as f:
-        rows = [(float(r["tau"]), float(r["h_over_l"])) for r in csv.DictReader(f)]
-    return m, rows
+        series = list(csv.DictReader(f))
+    rows = [(float(r["tau"]), float(r["h_over_l"])) for r in series]
+    jump = jump_at_peak([(float(r["t"]), float(r["h_right"]), float(r["max_speed"])) for r in series])
+    return m, rows, jump
 
 
 # how the report names each boundary model of metrics.json's `boundary`, and the runs' command
@@ -263,7 +265,7 @@ def main():
                             "(`sloshing-opt eval` prints why) |" + " |" * 15
                         )
                     continue
-                m, rows = run
+                m, rows, jump = run
                 acc, free = phase(m, "acceleration"), phase(m, "free")
                 fr = (
                     (f"{free['peak_h_over_l']:.4f}", f"{free['integrated_sloshing']:.4f}")
@@ -284,7 +286,6 @@ def main():
                 curves.append(
                     (f"{short} {dim}D", colours[k], "" if dim == 3 else "5,3", rows)
                 )
-                jump = reading_jump(os.path.join(root, f"{design}-{dim}d-{dxs_name}", "timeseries.csv"))
                 if jump:
                     t, _, dh, dt, v = jump
                     jumps.append(
