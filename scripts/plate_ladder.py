@@ -11,8 +11,9 @@ equally spaced floor plates of the search space's thinnest thickness (7.5 mm):
 2. three 55 mm plates with one row of four holes centred at mid-depth, the open area growing
    (2D: one slot of the same open area per width, 0-12 mm high), and lower plates with large holes.
 
-Usage: python3 scripts/plate_ladder.py [--dx 0.003] [--dim 2] [--out results/plate-ladder]
-(about 35 s a run in 2D at 3 mm on one core; 24 runs). It writes OUT/report.md and
+Usage: python3 scripts/plate_ladder.py [--dx 0.003] [--dim 2] [--boundary B] [--out results/plate-ladder]
+(--boundary B: the designs' walls, a `[solver] boundary` value, e.g. mdbc; unset: the tool's
+default, DBC, with which results/plate-ladder was made; about 35 s a run in 2D at 3 mm on one core; 24 runs). It writes OUT/report.md and
 OUT/summary.csv; the runs' own folders go to a temporary directory.
 """
 import argparse
@@ -70,7 +71,9 @@ def design_text(name, count, height, holes=None):
     return text
 
 
-def run(binary, tmp, name, text, dx, dim, threads=None):
+def run(binary, tmp, name, text, dx, dim, threads=None, boundary=None):
+    if boundary:
+        text += f'\n[solver]\nboundary = "{boundary}"\n'
     path = os.path.join(tmp, name + ".toml")
     with open(path, "w") as f:
         f.write(text)
@@ -90,30 +93,34 @@ def main():
     p.add_argument("--out", default=os.path.join(ROOT, "results", "plate-ladder"))
     p.add_argument("--bin", default=os.path.join(ROOT, "target", "release", "sloshing-opt"))
     p.add_argument("--threads", type=int, help="worker threads per run (default: all cores)")
+    p.add_argument("--boundary", help="walls and baffles (a [solver] boundary value; default: the tool's)")
     a = p.parse_args()
     os.makedirs(a.out, exist_ok=True)
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         seed = run(a.bin, tmp, "seed", open(SEED).read().replace(
-            'name = "seed-three-perforated"', 'name = "seed"'), a.dx, a.dim, a.threads)
+            'name = "seed-three-perforated"', 'name = "seed"'), a.dx, a.dim, a.threads, a.boundary)
         rows.append(("seed's three perforated baffles", None, None, seed, None))
         for n, h in CLOSED:
-            m = run(a.bin, tmp, f"closed-{n}-{h}", design_text(f"closed-{n}-{h}", n, h), a.dx, a.dim, a.threads)
+            m = run(a.bin, tmp, f"closed-{n}-{h}", design_text(f"closed-{n}-{h}", n, h), a.dx, a.dim, a.threads, a.boundary)
             l = L / (n + 1)
             est = (H0 + 2 * (A / G) * l / 2) / L
             rows.append((f"{n} x {1e3 * h:g} mm solid", n, h, m, est))
             print(f"{n} x {h}: {m['peak_h_over_l']:.4f} (estimate {est:.4f})", file=sys.stderr)
         for label, h, n, r, hl, hh, hc in HOLED:
             name = "holed-" + label.split(",")[0].replace(" ", "") + f"-{hl}-{hh}-{r}"
-            m = run(a.bin, tmp, name, design_text(name, 3, h, (n, r, hl, hh, hc)), a.dx, a.dim, a.threads)
+            m = run(a.bin, tmp, name, design_text(name, 3, h, (n, r, hl, hh, hc)), a.dx, a.dim, a.threads, a.boundary)
             rows.append((label, 3, h, m, None))
             print(f"{label}: {m['peak_h_over_l']:.4f}", file=sys.stderr)
     ref = seed["peak_h_over_l"]
     cmd = f"python3 scripts/plate_ladder.py --dx {a.dx} --dim {a.dim}"
+    if a.boundary:
+        cmd += f" --boundary {a.boundary}"
+    walls = seed.get("boundary", "fixed-particles")
     lines = [
         "# What plates and holes can do for the peak (the shipped search's tank)",
         "",
-        f"Made by `{cmd}` ({a.dim}D, dx = {a.dx} m; the seed's tank and excitation, equally spaced",
+        f"Made by `{cmd}` ({a.dim}D, dx = {a.dx} m, walls `{walls}`; the seed's tank and excitation, equally spaced",
         f"floor plates {1e3 * T:g} mm thick as designed; realised thicknesses and heights snap to",
         "the lattice, see each run's metrics). The estimate is the first overshoot of a step in a",
         "closed compartment of length l = L/(n+1), h0 + 2 (a/g) l/2, over L.",

@@ -577,3 +577,47 @@ fn gauge_lines_show_how_the_face_height_is_extrapolated() {
     assert!(eval(&[]).success());
     assert!(!p.exists(), "stale gauges.csv");
 }
+
+/// `stability --boundary` runs the cases with those walls and says so: the report names the
+/// walls and the command, every row of stability.json records its boundary, and a named case
+/// rerun into the folder with other walls keeps no row of the first walls; an unknown
+/// boundary is refused (exit 2) with what is allowed.
+#[test]
+fn stability_runs_the_boundary_it_is_given() {
+    let out = tempfile::tempdir().unwrap();
+    let run = |case: &str, boundary: Option<&str>| {
+        let mut c = bin();
+        c.args(["stability", case, "--quick", "--quiet", "--out"])
+            .arg(out.path());
+        if let Some(b) = boundary {
+            c.args(["--boundary", b]);
+        }
+        c.status().unwrap()
+    };
+    let rows = || -> Vec<serde_json::Value> {
+        serde_json::from_str(&std::fs::read_to_string(out.path().join("stability.json")).unwrap())
+            .unwrap()
+    };
+    assert!(run("rate-lucy", Some("mdbc")).success());
+    let report = std::fs::read_to_string(out.path().join("report.md")).unwrap();
+    assert!(report.contains("`sloshing-opt stability --quick --boundary mdbc`"));
+    assert!(report.contains("mDBC walls, `[solver] boundary = \"mdbc\"`"));
+    let r = rows();
+    assert_eq!(r.len(), 1);
+    assert_eq!(r[0]["boundary"], "mdbc");
+    // the default walls (DBC): the mDBC row does not stay beside it
+    assert!(run("fill-90", None).success());
+    let r = rows();
+    assert_eq!(r.len(), 1, "{r:?}");
+    assert_eq!(r[0]["case"], "fill-90");
+    assert_eq!(r[0]["boundary"], "fixed-particles");
+    let report = std::fs::read_to_string(out.path().join("report.md")).unwrap();
+    assert!(report.contains("`sloshing-opt stability --quick`"));
+    let o = bin()
+        .args(["stability", "fill-90", "--quick", "--boundary", "dbc"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("fixed-particles, mdbc"), "{err}");
+}

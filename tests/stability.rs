@@ -6,7 +6,9 @@
 #[test]
 fn quick_stability_matrix_meets_its_expectations() {
     let out = std::env::temp_dir().join(format!("so-stability-{}", std::process::id()));
-    let rs = sloshing_opt::studies::stability::run_matrix(&[], true, &out, false).unwrap();
+    let rs =
+        sloshing_opt::studies::stability::run_matrix(&[], true, Default::default(), &out, false)
+            .unwrap();
     assert!(rs.len() >= 10, "the quick subset has {} cases", rs.len());
     for r in &rs {
         println!(

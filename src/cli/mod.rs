@@ -167,12 +167,25 @@ pub struct StabilityArgs {
     /// Output folder [default: results/stability, with --quick results/stability/quick].
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Walls and baffles of every case: fixed-particles, mdbc, repulsive or reflective
+    /// [default: the designs' default, `[solver] boundary`].
+    #[arg(long, value_parser = parse_boundary)]
+    pub boundary: Option<crate::sph::options::BoundaryMethod>,
     /// Worker threads [default: all cores].
     #[arg(long)]
     pub threads: Option<usize>,
     /// No progress output.
     #[arg(long)]
     pub quiet: bool,
+}
+
+fn parse_boundary(s: &str) -> Result<crate::sph::options::BoundaryMethod, String> {
+    parse_names(
+        "--boundary",
+        &[s.to_string()],
+        "fixed-particles, mdbc, repulsive or reflective",
+    )
+    .map(|mut v| v.remove(0))
 }
 
 /// Arguments of `bench`.

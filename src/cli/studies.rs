@@ -10,7 +10,14 @@ pub(super) fn stability_cmd(args: &StabilityArgs) -> i32 {
             PathBuf::from("results/stability")
         }
     });
-    match crate::studies::stability::run_matrix(&args.cases, args.quick, &out, !args.quiet) {
+    let boundary = args.boundary.unwrap_or_default();
+    match crate::studies::stability::run_matrix(
+        &args.cases,
+        args.quick,
+        boundary,
+        &out,
+        !args.quiet,
+    ) {
         Ok(rs) => {
             let failed: Vec<&str> = rs
                 .iter()

@@ -9,6 +9,7 @@
 
 use crate::io::atomic::write_atomic;
 use crate::sph::kernel::KernelKind;
+use crate::sph::options::BoundaryMethod;
 use crate::sph::particles::Kind;
 use crate::sph::solver::Simulation;
 use crate::tank::design::Design;
@@ -192,7 +193,12 @@ pub fn cases() -> Vec<Case> {
 }
 
 /// The design of a case at spacing `dx` (m); `quick` shortens the long run.
-pub fn case_design(case: &Case, dx: f64, quick: bool) -> Result<Design, String> {
+pub fn case_design(
+    case: &Case,
+    dx: f64,
+    quick: bool,
+    boundary: BoundaryMethod,
+) -> Result<Design, String> {
     let g = 9.81;
     let base = |text: &str, file: &str| -> Result<Design, String> {
         let mut d = Design::from_toml(text, file).map_err(|e| e.to_string())?;
@@ -285,6 +291,7 @@ pub fn case_design(case: &Case, dx: f64, quick: bool) -> Result<Design, String> 
         other => return Err(format!("unknown stability case {other}")),
     };
     d.description = case.what.to_string();
+    d.solver.boundary = boundary;
     d.validate().map_err(|e| e.to_string())?;
     Ok(d)
 }
@@ -331,6 +338,9 @@ pub struct CaseResult {
     pub c0: f64,
     /// fluid particles that entered a wall or a baffle by more than dx/2
     pub leaked_particles: usize,
+    /// the walls' and baffles' model (rows written before session 25 have none: DBC's)
+    #[serde(default = "dbc")]
+    pub boundary: BoundaryMethod,
     /// work done by the felt lateral acceleration on the liquid (J/m in 2D)
     pub work: f64,
     /// change of kinetic + potential energy (J/m)
@@ -359,8 +369,13 @@ pub fn in_solid<const D: usize>(g: &Realised, x: &nalgebra::SVector<f64, D>, dep
     !in_hole && g.baffle_x.iter().any(|&xb| (x[0] - xb).abs() < half)
 }
 
-/// Run one case at spacing `dx`.
-pub fn run_case(case: &Case, dx: f64, quick: bool) -> CaseResult {
+/// The boundary of a row written before rows recorded theirs: DBC, the only one the matrix ran.
+fn dbc() -> BoundaryMethod {
+    BoundaryMethod::FixedParticles
+}
+
+/// Run one case at spacing `dx` with walls and baffles of the model `boundary`.
+pub fn run_case(case: &Case, dx: f64, quick: bool, boundary: BoundaryMethod) -> CaseResult {
     let mut res = CaseResult {
         case: case.name.into(),
         what: case.what.into(),
@@ -376,12 +391,13 @@ pub fn run_case(case: &Case, dx: f64, quick: bool) -> CaseResult {
         max_speed: 0.0,
         c0: 0.0,
         leaked_particles: 0,
+        boundary,
         work: 0.0,
         energy_change: 0.0,
         wall_seconds: 0.0,
         pass: false,
     };
-    let design = match case_design(case, dx, quick) {
+    let design = match case_design(case, dx, quick, boundary) {
         Ok(d) => d,
         Err(e) => {
             res.diagnosis = Some(e);
@@ -495,13 +511,15 @@ fn finish(mut res: CaseResult, t0: Instant) -> CaseResult {
     res
 }
 
-/// Run the matrix (or the named cases, or the quick subset) and write `stability.csv`,
-/// `stability.json` and `report.md` into `out`. Named cases replace their rows in an existing
-/// `stability.json` of `out` (the others are kept, in matrix order), so one case can be rerun
-/// without the whole matrix. Returns the results of the cases run.
+/// Run the matrix (or the named cases, or the quick subset) with walls and baffles of the
+/// model `boundary` and write `stability.csv`, `stability.json` and `report.md` into `out`.
+/// Named cases replace their rows in an existing `stability.json` of `out` (the others of the
+/// same boundary are kept, in matrix order), so one case can be rerun without the whole
+/// matrix. Returns the results of the cases run.
 pub fn run_matrix(
     names: &[String],
     quick: bool,
+    boundary: BoundaryMethod,
     out: &Path,
     progress: bool,
 ) -> Result<Vec<CaseResult>, String> {
@@ -544,7 +562,7 @@ pub fn run_matrix(
     if !names.is_empty() {
         if let Ok(text) = std::fs::read_to_string(out.join("stability.json")) {
             kept = serde_json::from_str(&text).unwrap_or_default();
-            kept.retain(|r| !names.contains(&r.case));
+            kept.retain(|r| !names.contains(&r.case) && r.boundary == boundary);
             kept_wall = kept.iter().map(|r| r.wall_seconds).sum();
         }
     }
@@ -557,7 +575,7 @@ pub fn run_matrix(
     let mut results = Vec::new();
     for c in &pick {
         bar.set_message(c.name);
-        results.push(run_case(c, dx, quick));
+        results.push(run_case(c, dx, quick, boundary));
         bar.inc(1);
         let mut all: Vec<CaseResult> = kept
             .iter()
@@ -565,13 +583,25 @@ pub fn run_matrix(
             .chain(results.iter().cloned())
             .collect();
         all.sort_by_key(|r| order(&r.case));
-        write_outputs(out, &all, quick, kept_wall + t0.elapsed().as_secs_f64())?;
+        write_outputs(
+            out,
+            &all,
+            quick,
+            boundary,
+            kept_wall + t0.elapsed().as_secs_f64(),
+        )?;
     }
     bar.finish_and_clear();
     Ok(results)
 }
 
-fn write_outputs(out: &Path, rs: &[CaseResult], quick: bool, wall: f64) -> Result<(), String> {
+fn write_outputs(
+    out: &Path,
+    rs: &[CaseResult],
+    quick: bool,
+    boundary: BoundaryMethod,
+    wall: f64,
+) -> Result<(), String> {
     let rows: Vec<Vec<String>> = rs
         .iter()
         .map(|r| {
@@ -604,21 +634,27 @@ fn write_outputs(out: &Path, rs: &[CaseResult], quick: bool, wall: f64) -> Resul
         .map_err(|e| e.to_string())?;
     let json = serde_json::to_string_pretty(rs).map_err(|e| e.to_string())?;
     let mut md = String::new();
-    let cmd = if quick {
-        "sloshing-opt stability --quick"
-    } else {
-        "sloshing-opt stability"
-    };
+    let mut cmd = String::from("sloshing-opt stability");
+    if quick {
+        cmd.push_str(" --quick");
+    }
+    if boundary != BoundaryMethod::default() {
+        cmd.push_str(" --boundary ");
+        cmd.push_str(boundary.key());
+    }
     let _ = writeln!(md, "# Stability matrix\n");
     let _ = writeln!(
         md,
         "Reproduce with `{cmd}` ({} threads, {:.0} s in all). 2D Rajagounder tank (0.37 x 0.14 m, \
          25 % fill, a = 1.6 m/s^2 for 1 s unless the case says otherwise, run for that second), dx = {} mm unless the \
          case says otherwise, default solver (rate density, cubic spline, delta-SPH 0.1 with \
-         Fourtakas diffusion, Morris viscosity, artificial viscosity 0.01, c0 = 10 x the expected speed, CFL 0.2).\n",
+         Fourtakas diffusion, Morris viscosity, artificial viscosity 0.01, c0 = 10 x the expected speed, CFL 0.2); \
+         {}, `[solver] boundary = \"{}\"`.\n",
         rayon::current_num_threads(),
         wall,
-        if quick { 6 } else { 3 }
+        if quick { 6 } else { 3 },
+        boundary.walls(),
+        boundary.key()
     );
     let _ = writeln!(
         md,
