@@ -20,8 +20,9 @@ pub enum BoundaryMethod {
     Reflective,
     /// fixed boundary particles whose density is the liquid's at their ghost node, their
     /// mirror image across the wall face (modified DBC, English et al. 2022, Comput. Part.
-    /// Mech. 9, 1), with the tank's faces also reflective planes so that no particle creeps
-    /// through a wall; the middle layer of a baffle plate with an odd number of layers stays DBC
+    /// Mech. 9, 1), with the tank's faces also reflective planes and the baffle plates
+    /// reflective boxes (their holes open) so that no particle creeps through a wall or into a
+    /// plate; the middle layer of a baffle plate with an odd number of layers stays DBC
     Mdbc,
 }
 
@@ -195,6 +196,7 @@ impl SolverOptions {
             precision: self.precision.unwrap_or(Precision::default_for(D)),
             shifting: self.shifting.unwrap_or(0.0),
             ghosts: Vec::new(),
+            solids: Vec::new(),
         }
     }
 }

@@ -15,7 +15,9 @@
 use crate::io::input::DesignError;
 use crate::sph::options::BoundaryMethod;
 use crate::sph::particles::{group, Kind, Particles};
-use crate::sph::solver::{BodyForce, Diffusion, Domain, Plane, Repulsion, SimParams, Wall};
+use crate::sph::solver::{
+    BodyForce, Diffusion, Domain, Plane, Repulsion, SimParams, SolidBox, Wall,
+};
 use crate::tank::design::{Design, Mount};
 use nalgebra::SVector;
 use serde::{Deserialize, Serialize};
@@ -226,6 +228,8 @@ pub fn generate<const D: usize>(design: &Design) -> Result<Setup<D>, DesignError
     let particles = tank_particles::<D>(design, &lat, &layout, &params);
     if design.solver.boundary == BoundaryMethod::Mdbc {
         params.ghosts = ghosts(&particles, &realised);
+        // the plates' faces reflect too, as the tank's do with mDBC (`tank_params`)
+        params.solids = layout.solids::<D>(&lat, design.solver.wall_damping);
     }
     Ok(Setup {
         particles,
@@ -566,6 +570,69 @@ impl BaffleLayout {
         Ok(())
     }
 
+    /// Every plate's solid as boxes between its holes (faces on the lattice's faces, half a
+    /// spacing beyond the outer particle layers): the rows between hole bands across the whole
+    /// width, and within a band in 3D the pieces between the holes (in 2D a band is a slot).
+    fn solids<const D: usize>(&self, lat: &Lattice, damping: f64) -> Vec<SolidBox<D>> {
+        let three = D == 3;
+        let (z0, z1) = self.z_rows;
+        // [k0, k1) rows and whether they are a band of holes
+        let mut cuts = Vec::new();
+        let mut k = z0;
+        if self.holes > 0 {
+            for &(r0, r1) in &self.hole_bands {
+                let (r0, r1) = (r0.clamp(z0, z1), r1.clamp(z0, z1));
+                if r0 > k {
+                    cuts.push((k, r0, false));
+                }
+                if r1 > r0.max(k) {
+                    cuts.push((r0.max(k), r1, true));
+                }
+                k = k.max(r1);
+            }
+        }
+        if z1 > k {
+            cuts.push((k, z1, false));
+        }
+        // y pieces of a band (3D): between the holes' columns
+        let mut pieces = Vec::new();
+        let mut j = 0;
+        for &(c0, c1) in &self.hole_cols {
+            if c0 > j {
+                pieces.push((j, c0));
+            }
+            j = j.max(c1);
+        }
+        if lat.y.n > j {
+            pieces.push((j, lat.y.n));
+        }
+        let mut out = Vec::new();
+        let mut push = |c: (i64, i64), y: (i64, i64), z: (i64, i64)| {
+            let (mut lo, mut hi) = (SVector::<f64, D>::zeros(), SVector::<f64, D>::zeros());
+            lo[0] = lat.x.face(c.0);
+            hi[0] = lat.x.face(c.1);
+            if three {
+                lo[1] = lat.y.face(y.0);
+                hi[1] = lat.y.face(y.1);
+            }
+            lo[D - 1] = lat.z.face(z.0);
+            hi[D - 1] = lat.z.face(z.1);
+            out.push(SolidBox { lo, hi, damping });
+        };
+        for &c in &self.columns {
+            for &(k0, k1, band) in &cuts {
+                if !band {
+                    push(c, (0, lat.y.n), (k0, k1));
+                } else if three {
+                    for &y in &pieces {
+                        push(c, y, (k0, k1));
+                    }
+                }
+            }
+        }
+        out
+    }
+
     fn in_hole(&self, three: bool, j: i64, k: i64) -> bool {
         if self.holes == 0 || !self.hole_bands.iter().any(|&(r0, r1)| k >= r0 && k < r1) {
             return false;
@@ -785,6 +852,59 @@ dim = 3
 "#
         );
         Design::from_toml(&text, "t.toml").unwrap()
+    }
+
+    /// With mDBC the plates' solid is reflective boxes that hold every baffle particle and no
+    /// liquid, their volume the realised baffle volume (holes cut out: in 3D pieces between the
+    /// holes, in 2D the slot open); DBC plates have none. (Both rows of holes lie below the fill
+    /// height: `realise` takes every band as tall as the first, which a band across the fill
+    /// height's change of row spacing is not.)
+    #[test]
+    fn mdbc_plates_are_reflective_boxes() {
+        let holes = "[baffles]\ncount = 2\nheight = 0.06\nthickness = 0.01\nholes = 3\nhole_rows = 2\nhole_length = 0.04\nhole_height = 0.008\nhole_centre_height = 0.01";
+        assert!(generate::<3>(&design(holes))
+            .unwrap()
+            .params
+            .solids
+            .is_empty());
+        let mdbc = format!("{holes}\n[solver]\nboundary = \"mdbc\"");
+        fn check<const D: usize>(d: &Design, expect: usize) {
+            let s = generate::<D>(d).unwrap();
+            let boxes = &s.params.solids;
+            assert_eq!(boxes.len(), expect, "{D}D boxes");
+            let inside = |x: &SVector<f64, D>| {
+                boxes
+                    .iter()
+                    .filter(|b| (0..D).all(|a| x[a] > b.lo[a] && x[a] < b.hi[a]))
+                    .count()
+            };
+            let p = &s.particles;
+            for i in 0..p.len() {
+                let n = inside(&p.pos[i]);
+                match (p.kind[i], p.group[i]) {
+                    (Kind::Fixed, group::BAFFLE) => assert_eq!(n, 1, "{:?}", p.pos[i]),
+                    _ => assert_eq!(n, 0, "{:?} {:?}", p.kind[i], p.pos[i]),
+                }
+            }
+            let width = if D == 3 { 1.0 } else { s.realised.width };
+            let volume: f64 = boxes
+                .iter()
+                .map(|b| (0..D).map(|a| b.hi[a] - b.lo[a]).product::<f64>() * width)
+                .sum();
+            let want = s.realised.baffle_volume_m3;
+            assert!(
+                (volume / want - 1.0).abs() < 1e-9,
+                "{D}D: {volume} against {want}"
+            );
+        }
+        let mut d = design(&mdbc);
+        // 3D: per plate, three solid bands (below, between and above the two rows of holes)
+        // and four pieces in each of the two bands of three holes
+        check::<3>(&d, 2 * (3 + 2 * 4));
+        // 2D: the two slots are open, three solid bands per plate
+        d.resolution.dim = 2;
+        d.resolution.dx = 0.003;
+        check::<2>(&d, 2 * 3);
     }
 
     /// A baffle hanging from the lid leaves the gap below it to the liquid: no baffle particle

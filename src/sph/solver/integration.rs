@@ -21,6 +21,7 @@ impl<const D: usize> Simulation<D> {
             let acc = &self.acc;
             let drho = &self.drho;
             let walls = &self.params.walls;
+            let solids = &self.params.solids;
             let sym = &self.params.symmetry;
             let bodies = &self.params.bodies;
             let group = &p.group;
@@ -38,6 +39,7 @@ impl<const D: usize> Simulation<D> {
                 .map(|(i, (((x, v), rho), kind))| match kind {
                     Kind::Fluid => {
                         *v += acc[i] * (0.5 * dt);
+                        let from = *x;
                         *x += *v * dt;
                         // the particle shift, where the run shifts (zero length otherwise)
                         let shift = Self::shift_of(shift_grad, a_h, max_shift, i, v.norm(), dt);
@@ -66,6 +68,9 @@ impl<const D: usize> Simulation<D> {
                                     *v -= s.normal * (2.0 * vn);
                                 }
                             }
+                        }
+                        for b in solids {
+                            b.reflect(&from, x, v);
                         }
                         // a reflection only shortens the way: the particle moved
                         // <= |v| dt + |shift|

@@ -23,7 +23,7 @@ mod slabs;
 
 pub use params::{
     BodyForce, DensityMethod, Diffusion, Domain, Instability, MovingBody, Plane, Precision,
-    Repulsion, SimParams, Wall,
+    Repulsion, SimParams, SolidBox, Wall,
 };
 
 use crate::sph::kernel::Kernel;

@@ -98,6 +98,64 @@ pub struct Wall<const D: usize> {
     pub damping: f64,
 }
 
+/// A reflective solid box (an mDBC baffle plate, or a piece of one between its holes): the
+/// axis-aligned box `lo`..`hi` (m, its faces where the plate's outer particle layer ends,
+/// half a spacing beyond the layer's centres). A fluid particle that ends a drift inside it is
+/// put back at its mirror image across the face it came through (the face on whose outer side
+/// it started, the least deep of those), its normal velocity reversed and reduced by the
+/// factor (1 - damping), as at a [`Wall`]. mDBC walls take the liquid's density at their ghost
+/// nodes, which lie in front of the face: a particle already past the face is not seen by
+/// them, so nothing else pushes it back (docs/experiments/README.md, session 25).
+#[derive(Clone, Copy, Debug)]
+pub struct SolidBox<const D: usize> {
+    /// lower corner (m)
+    pub lo: SVector<f64, D>,
+    /// upper corner (m)
+    pub hi: SVector<f64, D>,
+    /// fraction of the normal velocity lost at each reflection
+    pub damping: f64,
+}
+
+impl<const D: usize> SolidBox<D> {
+    /// Put a particle that moved from `from` to `x` (velocity `v`) back out of the box, if `x`
+    /// lies strictly inside it; returns whether it was reflected. A particle that started
+    /// inside too (on no face's outer side) is left alone: it did not come through a face.
+    #[inline]
+    pub fn reflect(
+        &self,
+        from: &SVector<f64, D>,
+        x: &mut SVector<f64, D>,
+        v: &mut SVector<f64, D>,
+    ) -> bool {
+        for a in 0..D {
+            if !(x[a] > self.lo[a] && x[a] < self.hi[a]) {
+                return false;
+            }
+        }
+        // the face crossed: among those the particle started outside of, the least deep
+        let mut best: Option<(usize, f64, f64)> = None;
+        for a in 0..D {
+            for (face, outside, depth) in [
+                (self.lo[a], from[a] <= self.lo[a], x[a] - self.lo[a]),
+                (self.hi[a], from[a] >= self.hi[a], self.hi[a] - x[a]),
+            ] {
+                if outside && best.is_none_or(|(_, _, d)| depth < d) {
+                    best = Some((a, face, depth));
+                }
+            }
+        }
+        let Some((a, face, _)) = best else {
+            return false;
+        };
+        let outward = if face == self.lo[a] { -1.0 } else { 1.0 };
+        x[a] = 2.0 * face - x[a];
+        if v[a] * outward < 0.0 {
+            v[a] *= -(1.0 - self.damping);
+        }
+        true
+    }
+}
+
 /// Monaghan (1994) repulsive-particle parameters.
 #[derive(Clone, Copy, Debug)]
 pub struct Repulsion {
@@ -246,6 +304,8 @@ pub struct SimParams<const D: usize> {
     pub damping_until: f64,
     /// reflective walls
     pub walls: Vec<Wall<D>>,
+    /// reflective solid boxes (the baffle plates of mDBC tanks; empty otherwise)
+    pub solids: Vec<SolidBox<D>>,
     /// symmetry planes
     pub symmetry: Vec<Plane<D>>,
     /// moving bodies of fixed particles (none: every fixed particle stays put)
@@ -324,4 +384,41 @@ pub struct Instability {
     pub quantity: String,
     /// values and limits
     pub detail: String,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::SolidBox;
+    use nalgebra::Vector2;
+
+    /// A particle that ends a drift inside a box is mirrored across the face it came through,
+    /// its normal velocity reversed and damped; one that started inside is left alone.
+    #[test]
+    fn solid_box_reflects_through_the_face_crossed() {
+        let b = SolidBox {
+            lo: Vector2::new(0.10, 0.0),
+            hi: Vector2::new(0.11, 0.05),
+            damping: 0.1,
+        };
+        // from the left, 1 mm deep: back to 1 mm before the face
+        let (mut x, mut v) = (Vector2::new(0.101, 0.02), Vector2::new(1.0, -0.5));
+        assert!(b.reflect(&Vector2::new(0.099, 0.02), &mut x, &mut v));
+        assert!((x - Vector2::new(0.099, 0.02)).norm() < 1e-12, "{x:?}");
+        assert!((v - Vector2::new(-0.9, -0.5)).norm() < 1e-12, "{v:?}");
+        // over the top, sinking 0.5 mm into it, although nearer the right face than x's depth
+        // from the left: the face it started beyond (the top) is the one crossed
+        let (mut x, mut v) = (Vector2::new(0.1095, 0.0495), Vector2::new(0.0, -0.2));
+        assert!(b.reflect(&Vector2::new(0.1095, 0.0505), &mut x, &mut v));
+        assert!((x - Vector2::new(0.1095, 0.0505)).norm() < 1e-12, "{x:?}");
+        assert!((v - Vector2::new(0.0, 0.18)).norm() < 1e-12, "{v:?}");
+        // outside, or already inside before the step: untouched
+        for (from, to) in [
+            ((0.09, 0.02), (0.0995, 0.02)),
+            ((0.105, 0.02), (0.106, 0.02)),
+        ] {
+            let (mut x, mut v) = (Vector2::new(to.0, to.1), Vector2::new(1.0, 0.0));
+            assert!(!b.reflect(&Vector2::new(from.0, from.1), &mut x, &mut v));
+            assert_eq!((x, v), (Vector2::new(to.0, to.1), Vector2::new(1.0, 0.0)));
+        }
+    }
 }
