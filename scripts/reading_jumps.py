@@ -4,11 +4,12 @@
 A run's peak (the highest value of a height column of its timeseries.csv, `h_right` for peak H/L
 or `h_surface` for peak_surface_over_l) is flagged when its last rise, from the sample before,
 is faster than JUMP_FACTOR times the fastest particle of either sample (`max_speed`). A face
-height moves twice as fast as the near gauge line it is extrapolated from (h_near + (h_near -
-h_far) gauge_near / (gauge_far - gauge_near), 15 and 30 mm), and a line's reading moves with
+height moves at most twice as fast as the near gauge line it is extrapolated from (h_near +
+(h_near - h_far) gauge_near / (gauge_far - gauge_near), 15 and 30 mm, bounded since measurement
+v6 by the mid line's extrapolation), and a line's reading moves with
 the liquid times the surface's slope, about 1 on a steep crest; beyond 3x, liquid above a gap
-has joined the column a line reads, or the extrapolation has run past a crest that stands off
-the face (docs/experiments/README.md, "The no-baffle tank's free-phase jump").
+has joined the column a line reads, or (before v6) the extrapolation has run past a crest that
+stands off the face (docs/experiments/README.md, "The no-baffle tank's free-phase jump").
 
     python3 scripts/reading_jumps.py [--column h_right|h_surface] CSV_OR_FOLDER...
 

@@ -515,10 +515,11 @@ fn design_sensors_write_readings_and_figures() {
     );
 }
 
-/// `eval --gauge-lines` writes `gauges.csv`: every face's near and far gauge line (15 and 30 mm
-/// from the face) and the height extrapolated from them, h_face = h_near + (h_near - h_far) x
-/// 15 / (30 - 15); the right wall's column is timeseries.csv's h_right. A rerun into the same
-/// folder without the flag removes the file (no stale output).
+/// `eval --gauge-lines` writes `gauges.csv`: every face's near, far and mid gauge lines (15,
+/// 30 and 7.5 mm from the face) and the face height from them (measurement v6): the far pair's
+/// extrapolation h_near + (h_near - h_far) x 15 / (30 - 15), its change past the near line
+/// bounded by the mid pair's, 2 (h_mid - h_near); the right wall's column is timeseries.csv's
+/// h_right. A rerun into the same folder without the flag removes the file (no stale output).
 #[test]
 fn gauge_lines_show_how_the_face_height_is_extrapolated() {
     let dir = tempfile::tempdir().unwrap();
@@ -538,34 +539,43 @@ fn gauge_lines_show_how_the_face_height_is_extrapolated() {
     let p = out.join("gauges.csv");
     let g = sloshing_opt::io::csv::Table::read(&p).unwrap();
     assert_eq!(
-        g.header[..7],
+        g.header[..9],
         [
             "t",
             "left_wall_near",
             "left_wall_far",
+            "left_wall_mid",
             "left_wall",
             "right_wall_near",
             "right_wall_far",
+            "right_wall_mid",
             "right_wall"
         ]
     );
     // the baffle's two faces follow
-    assert_eq!(g.header.len(), 13, "{:?}", g.header);
+    assert_eq!(g.header.len(), 17, "{:?}", g.header);
     let ts = out.join("timeseries.csv");
     let t = sloshing_opt::io::csv::Table::read(&ts).unwrap();
     let h_right = t.numbers(t.column("h_right", &ts).unwrap(), &ts).unwrap();
     let col = |k: usize| g.numbers(k, &p).unwrap();
-    let (near, far, face) = (col(4), col(5), col(6));
+    let (near, far, mid, face) = (col(5), col(6), col(7), col(8));
     assert_eq!(face.len(), h_right.len());
     let mut tilted = 0;
     for k in 0..face.len() {
         assert!((face[k] - h_right[k]).abs() < 1.5e-6, "row {k}");
+        let (past, past_mid) = (near[k] - far[k], 2.0 * (mid[k] - near[k]));
+        let change = if past >= 0.0 {
+            past.min(past_mid.max(0.0))
+        } else {
+            past.max(past_mid.min(0.0))
+        };
         // written to 6 decimals each
         assert!(
-            (face[k] - (2.0 * near[k] - far[k])).abs() < 3.5e-6,
-            "row {k}: {} {} {}",
+            (face[k] - (near[k] + change)).abs() < 3.5e-6,
+            "row {k}: {} {} {} {}",
             near[k],
             far[k],
+            mid[k],
             face[k]
         );
         if near[k] - far[k] > 1e-4 {

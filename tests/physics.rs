@@ -312,14 +312,15 @@ fn wall_height_errors(
 }
 
 /// The free-surface height at the wall face on the steady tilt (issue 14: within 1 %).
-/// Measured at dx = 5 mm with DBC walls (the default): right wall +1.32 %, left wall -0.38 %
-/// (3 mm: +0.78 %, 2 mm: +0.55 %, the ignored test). The gauge reads the exact level on the
+/// Measured at dx = 5 mm with DBC walls (the default), measurement v6: right wall +1.32 %,
+/// left wall +0.86 % (3 mm: +0.78 % and -0.28 %, 2 mm: +0.55 % and -0.12 %, the ignored test). The gauge reads the exact level on the
 /// lattice at rest (`tank_is_exact_at_every_dx`); the excess is the settled SPH surface's,
 /// which stands above the plane and shrinks with dx. The DBC bound at 5 mm is 1.5 % for that
 /// reason. With mDBC walls (`boundary = "mdbc"`, the wall particles at the liquid's density
 /// extrapolated through their ghost nodes): right +0.23 %, left -0.85 %, within 1 %. The same
 /// tilt with the Molteni-Colagrossi diffusion, which diffuses the hydrostatic density gradient:
-/// right +1.20 %, left -6.29 % (DBC; the surface too steep): the reason tanks use Fourtakas's.
+/// right +1.20 %, left -3.94 % (DBC; the surface too steep; -6.29 % under v5, whose far pair
+/// alone set the face): the reason tanks use Fourtakas's.
 #[test]
 fn steady_tilt_height_at_the_wall() {
     let (right, left) = wall_height_errors(0.005, None, BoundaryMethod::FixedParticles);

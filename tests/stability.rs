@@ -1,6 +1,7 @@
 //! The quick stability matrix (`sloshing-opt stability --quick`): every case ends with the
 //! outcome it states (`studies::stability::cases`): a case expected to hold stays stable, leaks
-//! no particle into a wall or a baffle, drifts less than 0.5 % in volume and creates no energy;
+//! no particle into a wall or a baffle, drifts less in volume than its limit (0.5 %, more for a
+//! softer equation of state: `studies::stability::drift_limit`) and creates no energy;
 //! a case expected to fail does so with a diagnosis naming the time and the quantity.
 
 #[test]

@@ -77,6 +77,7 @@ fn height_probe<const D: usize>(
         dz: 0.25 * dx,
         mirrors,
         reading: Reading::Highest,
+        beside: None,
     };
     Probe::Height(g, floor)
 }

@@ -80,7 +80,20 @@ impl Case {
 /// diffusion (it held with Molteni-Colagrossi, whose diffusion of the hydrostatic gradient also
 /// smooths the Spiky kernel's clumping); the seed found the rate density with Lucy and Spiky
 /// unstable; at 3 mm it holds. Lucy holds (delta-SPH, c0 = 10 x the expected speed).
-pub fn cases() -> Vec<Case> {
+///
+/// The expectations depend on the walls' model `boundary`: the two above are DBC's (fixed
+/// boundary particles; the repulsive and reflective walls take DBC's, which the matrix was
+/// built on). With mDBC walls rate + Spiky holds at 6 mm too (the film limit of
+/// `sph::solver::mdbc`), and CFL 0.4, twice the default, leaves the density band at 3 mm (at
+/// t = 0.53 s, a particle resting on the floor at the draining left wall's foot, 0.70 rho0):
+/// the particle and the wall particles under it oscillate from step to step before it leaves
+/// the band. A wall particle's density is set within the step from the liquid at its ghost
+/// point (a first-order fit, whose gradient term carries a change of the liquid's density to
+/// the deepest wall layers amplified), a response the acoustic CFL bound on the liquid does
+/// not count. It holds at CFL 0.35 and 0.3, and the default is 0.2 (DualSPHysics's too); DBC,
+/// whose walls follow the continuity equation, holds 0.4 with the matrix's largest density
+/// deviation (20.7 %). docs/experiments/README.md has the trace.
+pub fn cases(boundary: BoundaryMethod) -> Vec<Case> {
     use Expect::*;
     let c = |name, what, expect, quick| Case {
         name,
@@ -185,8 +198,11 @@ pub fn cases() -> Vec<Case> {
             case.expect = Unstable;
             case.expect_quick = Unstable;
         }
-        if case.name == "rate-spiky" {
+        if case.name == "rate-spiky" && boundary != BoundaryMethod::Mdbc {
             case.expect_quick = Unstable;
+        }
+        if case.name == "cfl-0.4" && boundary == BoundaryMethod::Mdbc {
+            case.expect = Unstable;
         }
     }
     v
@@ -332,6 +348,10 @@ pub struct CaseResult {
     pub max_density_deviation: f64,
     /// largest |V/V0 - 1| of the liquid volume sum m/rho
     pub max_volume_drift: f64,
+    /// the drift a case expected to hold must stay under ([`drift_limit`]; rows written
+    /// before session 27 have none: 0.5 %)
+    #[serde(default = "default_drift_limit")]
+    pub drift_limit: f64,
     /// largest fluid speed (m/s)
     pub max_speed: f64,
     /// the speed of sound (m/s): the CFL speed
@@ -369,6 +389,25 @@ pub fn in_solid<const D: usize>(g: &Realised, x: &nalgebra::SVector<f64, D>, dep
     !in_hole && g.baffle_x.iter().any(|&xb| (x[0] - xb).abs() < half)
 }
 
+/// The largest volume drift |V/V0 - 1| a case expected to hold may reach with the equation of
+/// state's c0 = `c0_factor` x the expected speed: 0.5 % at the default factor 10 or stiffer
+/// (a leak or a loss of liquid shows well above it), and (10 / c0_factor)^2 times that for a
+/// softer one. The volume sum m/rho includes the liquid's elastic compression under the
+/// slosh's pressures, Delta rho / rho0 ~ p / (rho0 c0^2), which grows as 1 / c0^2: at c0 = 5 x
+/// the expected speed (soft-eos) the drift swings with the slosh (2D, dx = 6 mm, mDBC walls:
+/// -0.45, -0.07, -0.44, 0.01, -0.26 % at t = 0.4, 0.5, 0.7, 0.8, 1.0 s; DBC within -0.28 %)
+/// and comes back: compression, not lost liquid.
+pub fn drift_limit(c0_factor: f64) -> f64 {
+    DRIFT_LIMIT * (10.0 / c0_factor).powi(2).max(1.0)
+}
+
+/// The volume drift limit at the default equation of state (c0 = 10 x the expected speed).
+const DRIFT_LIMIT: f64 = 0.005;
+
+fn default_drift_limit() -> f64 {
+    DRIFT_LIMIT
+}
+
 /// The boundary of a row written before rows recorded theirs: DBC, the only one the matrix ran.
 fn dbc() -> BoundaryMethod {
     BoundaryMethod::FixedParticles
@@ -388,6 +427,7 @@ pub fn run_case(case: &Case, dx: f64, quick: bool, boundary: BoundaryMethod) -> 
         diagnosis: None,
         max_density_deviation: 0.0,
         max_volume_drift: 0.0,
+        drift_limit: DRIFT_LIMIT,
         max_speed: 0.0,
         c0: 0.0,
         leaked_particles: 0,
@@ -404,6 +444,7 @@ pub fn run_case(case: &Case, dx: f64, quick: bool, boundary: BoundaryMethod) -> 
             return res;
         }
     };
+    res.drift_limit = drift_limit(design.solver.c0_factor);
     let setup = match generate::<2>(&design) {
         Ok(s) => s,
         Err(e) => {
@@ -502,7 +543,9 @@ fn finish(mut res: CaseResult, t0: Instant) -> CaseResult {
             100.0 * created / res.work.abs().max(1e-12)
         ));
     }
-    let held = res.outcome == "stable" && res.leaked_particles == 0 && res.max_volume_drift < 0.005;
+    let held = res.outcome == "stable"
+        && res.leaked_particles == 0
+        && res.max_volume_drift < res.drift_limit;
     res.pass = match res.expect {
         Expect::Hold => held,
         Expect::Unphysical => res.outcome == "unphysical" && res.diagnosis.is_some(),
@@ -523,7 +566,7 @@ pub fn run_matrix(
     out: &Path,
     progress: bool,
 ) -> Result<Vec<CaseResult>, String> {
-    let all = cases();
+    let all = cases(boundary);
     for n in names {
         if !all.iter().any(|c| c.name == n) {
             return Err(format!(
@@ -567,7 +610,7 @@ pub fn run_matrix(
         }
     }
     let order = |name: &str| {
-        cases()
+        cases(boundary)
             .iter()
             .position(|c| c.name == name)
             .unwrap_or(usize::MAX)
@@ -615,6 +658,7 @@ fn write_outputs(
                 r.outcome.clone(),
                 format!("{:e}", r.max_density_deviation),
                 format!("{:e}", r.max_volume_drift),
+                format!("{:e}", r.drift_limit),
                 format!("{:.4}", r.max_speed),
                 format!("{:.3}", r.c0),
                 r.leaked_particles.to_string(),
@@ -627,7 +671,7 @@ fn write_outputs(
         })
         .collect();
     let table = crate::io::csv::Table {
-        header: "case,expect,dx_m,particles,steps,time_s,outcome,max_density_deviation,max_volume_drift,max_speed_m_s,c0_m_s,leaked_particles,work_j,energy_change_j,wall_seconds,pass,diagnosis".split(',').map(String::from).collect(),
+        header: "case,expect,dx_m,particles,steps,time_s,outcome,max_density_deviation,max_volume_drift,drift_limit,max_speed_m_s,c0_m_s,leaked_particles,work_j,energy_change_j,wall_seconds,pass,diagnosis".split(',').map(String::from).collect(),
         rows,
     };
     let csv = String::from_utf8(table.to_bytes().map_err(|e| e.to_string())?)
@@ -663,12 +707,15 @@ fn write_outputs(
          that entered a wall or a baffle by more than dx/2 (a leak); the energy balance dE = \
          d(kinetic + potential) against the work W of the felt acceleration (dE <= W: viscosity \
          only dissipates). A case passes only with its stated outcome: one expected to hold must \
-         be stable, leak nothing, drift less than 0.5 % and create no energy; one expected to be \
-         unphysical or unstable must end that way with a diagnosis.\n"
+         be stable, leak nothing, drift less than its limit and create no energy; one expected to be \
+         unphysical or unstable must end that way with a diagnosis. The drift limit is 0.5 % at \
+         c0 = 10 x the expected speed or stiffer and (10 / factor)^2 times that for a softer \
+         equation of state (2 % for soft-eos): the volume sum m/rho includes the liquid's elastic \
+         compression, p / (rho0 c0^2), which grows as 1 / c0^2 and swings with the slosh.\n"
     );
     let _ = writeln!(
         md,
-        "| case | change | expected | dx (mm) | outcome | max density dev. | volume drift | v_max / c0 | leaked | W (J/m) | dE (J/m) | wall (s) | pass |"
+        "| case | change | expected | dx (mm) | outcome | max density dev. | volume drift / limit | v_max / c0 | leaked | W (J/m) | dE (J/m) | wall (s) | pass |"
     );
     let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for r in rs {
@@ -678,7 +725,7 @@ fn write_outputs(
         };
         let _ = writeln!(
             md,
-            "| {} | {} | {} | {:.2} | {} | {:.2} % | {:.3} % | {:.3} / {:.2} | {} | {:.3} | {:.3} | {:.1} | {} |",
+            "| {} | {} | {} | {:.2} | {} | {:.2} % | {:.3} / {:.1} % | {:.3} / {:.2} | {} | {:.3} | {:.3} | {:.1} | {} |",
             r.case,
             r.what,
             r.expect.name(),
@@ -686,6 +733,7 @@ fn write_outputs(
             outcome,
             100.0 * r.max_density_deviation,
             100.0 * r.max_volume_drift,
+            100.0 * r.drift_limit,
             r.max_speed,
             r.c0,
             r.leaked_particles,

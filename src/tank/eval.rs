@@ -371,14 +371,14 @@ impl<const D: usize> Gauges<D> {
         sim: &Simulation<D>,
         v0: f64,
         faces: &mut Vec<f64>,
-        lines: &mut Vec<(f64, f64)>,
+        lines: &mut Vec<(f64, f64, f64)>,
     ) -> Sample {
         faces.clear();
         lines.clear();
         for (_, g) in &self.faces {
-            let (n, f, h) = g.readings(sim);
-            faces.push(h);
-            lines.push((n, f));
+            let r = g.readings(sim);
+            faces.push(r.face);
+            lines.push((r.near, r.far, r.mid));
         }
         let (hl, hr) = (faces[0], faces[1]);
         let h_surface = self
@@ -478,9 +478,10 @@ struct Record<'a, const D: usize> {
     peak: Option<(f64, vtkio::Vtk)>,
     /// every face's height at the last row (scratch)
     face_h: Vec<f64>,
-    /// every face's (near line, far line) at the last row (scratch)
-    face_lines: Vec<(f64, f64)>,
-    /// t, then every face's near line, far line and face height (with `gauge_lines`)
+    /// every face's (near line, far line, mid line) at the last row (scratch)
+    face_lines: Vec<(f64, f64, f64)>,
+    /// t, then every face's near line, far line, mid line and face height (with
+    /// `gauge_lines`)
     lines: Vec<Vec<f64>>,
     /// every face's (highest height, its tau)
     face_peak: Vec<(f64, f64)>,
@@ -532,8 +533,8 @@ impl<const D: usize> Record<'_, D> {
             .sample(sim, self.v0, &mut self.face_h, &mut self.face_lines);
         if self.opts.gauge_lines {
             let mut row = vec![s.t];
-            for (&(n, f), &h) in self.face_lines.iter().zip(&self.face_h) {
-                row.extend([n, f, h]);
+            for (&(n, f, m), &h) in self.face_lines.iter().zip(&self.face_h) {
+                row.extend([n, f, m, h]);
             }
             self.lines.push(row);
         }
@@ -557,7 +558,7 @@ impl<const D: usize> Record<'_, D> {
         r
     }
 
-    /// `gauges.csv`: t, then `<face>_near`, `<face>_far`, `<face>` (m above the floor) for
+    /// `gauges.csv`: t, then `<face>_near`, `<face>_far`, `<face>_mid`, `<face>` (m above the floor) for
     /// every face, the face named as in `metrics.faces` with `_` for spaces (`left_wall`,
     /// `right_wall`, `baffle_0_left_face`, ...); empty without `gauge_lines`.
     fn lines_table(&self) -> Table {
@@ -567,7 +568,12 @@ impl<const D: usize> Record<'_, D> {
         let mut header = vec!["t".to_string()];
         for (name, _) in &self.gauges.faces {
             let n = name.replace(' ', "_");
-            header.extend([format!("{n}_near"), format!("{n}_far"), n]);
+            header.extend([
+                format!("{n}_near"),
+                format!("{n}_far"),
+                format!("{n}_mid"),
+                n,
+            ]);
         }
         Table {
             header,

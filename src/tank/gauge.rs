@@ -19,7 +19,7 @@ use nalgebra::SVector;
 /// The version of the tank's free-surface measurement (the gauges and how they read the
 /// column), recorded in a search's `search.json` so that `--resume` does not continue rows
 /// measured another way; results/README.md lists what each version changed.
-pub const MEASUREMENT: &str = "v5";
+pub const MEASUREMENT: &str = "v6";
 
 /// Which crossing of phi = 0.5 on a gauge line is the free surface.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -50,6 +50,9 @@ pub struct WallGauge<const D: usize> {
     pub mirrors: Vec<Plane<D>>,
     /// which crossing is the surface
     pub reading: Reading,
+    /// when set, only the liquid on this plane's positive side counts (a line at a baffle's
+    /// face reads the liquid on its own side)
+    pub beside: Option<Plane<D>>,
 }
 
 impl<const D: usize> WallGauge<D> {
@@ -90,6 +93,7 @@ impl<const D: usize> WallGauge<D> {
                 },
             ],
             reading: Reading::Column,
+            beside: None,
         }
     }
 
@@ -102,7 +106,7 @@ impl<const D: usize> WallGauge<D> {
     fn phi(&self, sim: &Simulation<D>, z: f64) -> f64 {
         let mut x = self.base;
         x[D - 1] = z;
-        sim.fluid_fraction(&x, &self.mirrors)
+        sim.fluid_fraction(&x, &self.mirrors, self.beside.as_ref())
     }
 
     /// The index of the line's last sample (at `z_top`); sample s lies at [`Self::z_of`]`(s)`.
@@ -216,10 +220,24 @@ impl<const D: usize> WallGauge<D> {
 /// does not depend on dx: two gauge lines at fixed distances d_near < d_far from the face
 /// (default 15 and 30 mm, `[output] gauge_near`/`gauge_far`), outside the band of about one
 /// kernel support next to the face where fixed boundary particles disturb the surface, and the
-/// line through their heights extrapolated to the face:
-/// h_face = h_near + (h_near - h_far) d_near / (d_far - d_near), clamped to [0, z_top].
-/// It is exact for a plane surface (the steady tilt); for a surface that curves up at the face
-/// (run-up) it gives the height of the bulk's tangent at the face, not of a thin film above it.
+/// line through their heights extrapolated to the face,
+/// h_lin = h_near + (h_near - h_far) d_near / (d_far - d_near),
+/// checked by a third line midway between the near line and the face (d_near / 2), whose own
+/// extrapolation h_mid' = h_near + 2 (h_mid - h_near) bounds the change past the near line
+/// (measurement v6):
+/// h_face = h_near + min(h_lin - h_near, max(h_mid' - h_near, 0)) where the far pair rises to
+/// the face, and the mirror image (max, min) where it falls, clamped to [0, z_top].
+/// On a plane surface (the steady tilt) the two extrapolations agree and h_face = h_lin. Where
+/// the surface turns down between the near line and the face (a crest standing off the face,
+/// a climb that flattens at the face: at a wall the standing waves' surface meets the face
+/// level, d eta/dx = 0 where u = 0, so a slosh's crest at the wall is rounded and the plane
+/// through the far pair overshoots it, by 1.6 % of the first mode's amplitude in the 0.37 m
+/// tank, 0.4 % through the nearer pair), the nearer pair's lower figure is taken, and never a
+/// height past the near line against the far pair's trend: v5 took h_lin, which ran past a
+/// crest standing 15 mm off the wall and read the wall 30 mm above the liquid there
+/// (docs/experiments/README.md, "The no-baffle tank's free-phase jump"). Where the surface
+/// curves up at the face (run-up) it gives the height of the bulk's tangent at the face, not
+/// of a thin film above it.
 #[derive(Clone, Debug)]
 pub struct FaceGauge<const D: usize> {
     /// x of the face (m)
@@ -228,15 +246,31 @@ pub struct FaceGauge<const D: usize> {
     pub near: WallGauge<D>,
     /// the line at d_far
     pub far: WallGauge<D>,
+    /// the line at d_near / 2, reading only the liquid on the face's side
+    pub mid: WallGauge<D>,
     /// d_near / (d_far - d_near)
     lever: f64,
 }
 
+/// A face gauge's lines and the face height they give (m above the floor).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FaceReading {
+    /// the near line's height
+    pub near: f64,
+    /// the far line's height (within its column's span, the nearest to the near line's)
+    pub far: f64,
+    /// the mid line's height
+    pub mid: f64,
+    /// the height at the face
+    pub face: f64,
+}
+
 impl<const D: usize> FaceGauge<D> {
     /// A face gauge on the face at x = `face_x`, `into` (+1 or -1) pointing into the liquid,
-    /// with lines at `d_near` and `d_far` from it. `mirror_face`: mirror the liquid across the
-    /// face (a tank wall, which spans the whole height) or only across the floor (a baffle,
-    /// which the liquid can overtop and which has liquid behind it).
+    /// with lines at `d_near` and `d_far` from it (and the check line at `d_near` / 2).
+    /// `mirror_face`: mirror the liquid across the face (a tank wall, which spans the whole
+    /// height) or only across the floor (a baffle, which the liquid can overtop and which has
+    /// liquid behind it).
     pub fn new(
         face_x: f64,
         into: f64,
@@ -246,40 +280,60 @@ impl<const D: usize> FaceGauge<D> {
     ) -> Self {
         let line = |d: f64| {
             let mut g = WallGauge::<D>::near_wall(face_x, into, d, y_mid, height, dx);
+            let face = g.mirrors[0];
             if !mirror_face {
                 g.mirrors.retain(|m| m.normal[D - 1] != 0.0); // the floor only
             }
-            g
+            (g, face)
         };
+        let (mut mid, face) = line(0.5 * d_near);
+        // the kernel of a line 7.5 mm off a thin baffle reaches the liquid behind it at dx = 6 mm
+        mid.beside = Some(face);
         FaceGauge {
             face_x,
-            near: line(d_near),
-            far: line(d_far),
+            near: line(d_near).0,
+            far: line(d_far).0,
+            mid,
             lever: d_near / (d_far - d_near),
         }
     }
 
-    /// The height extrapolated to the face (m above the floor).
+    /// The height at the face (m above the floor).
     pub fn height(&self, sim: &Simulation<D>) -> f64 {
-        self.readings(sim).2
+        self.readings(sim).face
     }
 
-    /// The near line's height, the far line's, and the height extrapolated from them to the
-    /// face (m above the floor). The far line only sets the slope: where its column is
-    /// ambiguous (a wet stretch shorter than a support above a short void, [`WallGauge::column_span`]:
-    /// the surface there lies between the column's top and that stretch's end), it reads the
-    /// height within that span closest to the near line's, the one that extrapolates least
-    /// (measurement v5; v4 took the column's top, and a sheet falling over an air pocket at the
-    /// far line then read as a steep rise at the face).
-    pub fn readings(&self, sim: &Simulation<D>) -> (f64, f64, f64) {
-        let hn = self.near.height(sim);
+    /// The three lines' heights and the face height from them (m above the floor). The far
+    /// line only sets the slope: where its column is ambiguous (a wet stretch shorter than a
+    /// support above a short void, [`WallGauge::column_span`]: the surface there lies between
+    /// the column's top and that stretch's end), it reads the height within that span closest
+    /// to the near line's, the one that extrapolates least (since v5; v4 took the column's
+    /// top, and a sheet falling over an air pocket at the far line then read as a steep rise
+    /// at the face).
+    pub fn readings(&self, sim: &Simulation<D>) -> FaceReading {
+        let near = self.near.height(sim);
         let (lo, hi) = self.far.column_span(sim);
-        let hf = hn.max(lo).min(hi);
-        (
-            hn,
-            hf,
-            (hn + (hn - hf) * self.lever).clamp(0.0, self.near.z_top),
-        )
+        let far = near.max(lo).min(hi);
+        let mid = self.mid.height(sim);
+        FaceReading {
+            near,
+            far,
+            mid,
+            face: self.face_from(near, far, mid),
+        }
+    }
+
+    /// The face height from the near, far and mid lines' heights (v6, see [`FaceGauge`]).
+    fn face_from(&self, near: f64, far: f64, mid: f64) -> f64 {
+        let past = (near - far) * self.lever;
+        // d_near / (d_near - d_near / 2)
+        let past_mid = 2.0 * (mid - near);
+        let change = if past >= 0.0 {
+            past.min(past_mid.max(0.0))
+        } else {
+            past.max(past_mid.min(0.0))
+        };
+        (near + change).clamp(0.0, self.near.z_top)
     }
 }
 
@@ -366,7 +420,7 @@ mod tests {
     /// The far line only sets the face's slope: where its column is ambiguous (a sheet shorter
     /// than a support over a short void), it reads the height within the span nearest the near
     /// line's, so the face is not extrapolated from the air pocket's floor (v4 read 0.06 m
-    /// here); an unambiguous step is extrapolated as before.
+    /// here); an unambiguous step between the far and near lines is flat at the face.
     #[test]
     fn an_ambiguous_far_line_does_not_steepen_the_face() {
         let face = FaceGauge::<2>::new(0.0, 1.0, (0.03, 0.06), true, (0.0, 0.14, DX));
@@ -376,10 +430,20 @@ mod tests {
             (lo - 0.04).abs() < 0.1 * DX && hi == lo,
             "no sheet: {lo} {hi}"
         );
-        let (n, f, h) = face.readings(&plain);
+        let FaceReading {
+            near: n,
+            far: f,
+            face: h,
+            ..
+        } = face.readings(&plain);
         assert!((n - 0.05).abs() < 0.1 * DX, "near {n}");
         assert!((f - 0.04).abs() < 0.1 * DX, "far {f}");
-        assert!((h - 0.06).abs() < 0.2 * DX, "a step extrapolates: {h}");
+        // v5 extrapolated the step to 0.06 m; the mid line reads the flat 0.05 m between the
+        // step and the face, so v6 does not run past it
+        assert!(
+            (h - 0.05).abs() < 0.1 * DX,
+            "a step is flat at the face: {h}"
+        );
         let sheet = step_with_sheet(true);
         let (lo, hi) = face.far.column_span(&sheet);
         // the sheet's kernel tail reaches into the void: the crossing lies 0.15 dx higher
@@ -389,10 +453,77 @@ mod tests {
         );
         assert!(hi > 0.052 && hi < 0.057, "the sheet's top: {hi}");
         assert_eq!(face.far.height(&sheet), lo);
-        let (n, f, h) = face.readings(&sheet);
+        let FaceReading {
+            near: n,
+            far: f,
+            face: h,
+            ..
+        } = face.readings(&sheet);
         assert!((n - 0.05).abs() < 0.1 * DX, "near {n}");
         assert_eq!(f, n, "far within the span, nearest the near line");
         assert_eq!(h, n, "no slope from an ambiguous far line: {h}");
+    }
+
+    /// Liquid over x in [0, 0.1] against a face at x = 0 whose surface stands at `h(x)`: a
+    /// column of particles every DX across, its top particle DX/2 under h(x).
+    fn profile(h: &dyn Fn(f64) -> f64) -> Simulation<2> {
+        let mut p = Particles::<2>::default();
+        let m = 1000.0 * DX * DX;
+        for i in 0..20 {
+            let x = (i as f64 + 0.5) * DX;
+            let mut z = h(x) - 0.5 * DX;
+            while z > 0.0 {
+                let at = SVector::<f64, 2>::new(x, z);
+                p.push(at, SVector::zeros(), 1000.0, m, Kind::Fluid, group::FLUID);
+                z -= DX;
+            }
+        }
+        at_rest(p)
+    }
+
+    /// On a plane surface rising to the face the three lines agree and the face reads the
+    /// plane's height there; a crest standing over the near line, with the surface flat between
+    /// it and the face, reads the near line's height, where v5's extrapolation from the far
+    /// line read the crest's rise twice over (0.08 m here).
+    #[test]
+    fn the_face_is_extrapolated_on_a_plane_and_not_past_a_crest() {
+        let face = FaceGauge::<2>::new(0.0, 1.0, (0.03, 0.06), true, (0.0, 0.14, DX));
+        let plane = profile(&|x| 0.06 - 0.2 * x);
+        let r = face.readings(&plane);
+        for (got, x) in [(r.near, 0.03), (r.far, 0.06), (r.mid, 0.015)] {
+            assert!((got - (0.06 - 0.2 * x)).abs() < 0.1 * DX, "{r:?}");
+        }
+        assert!(
+            (r.face - 0.06).abs() < 0.15 * DX,
+            "the plane at the face: {r:?}"
+        );
+        let crest = profile(&|x| {
+            if (0.025..0.04).contains(&x) {
+                0.06
+            } else {
+                0.04
+            }
+        });
+        let r = face.readings(&crest);
+        assert!(
+            (r.far - 0.04).abs() < 0.1 * DX && (r.mid - 0.04).abs() < 0.1 * DX,
+            "{r:?}"
+        );
+        assert!(r.near > 0.055, "the near line reads the crest: {r:?}");
+        let v5 = r.near + (r.near - r.far);
+        assert!(v5 > 0.07, "v5 ran past it: {v5}");
+        assert_eq!(r.face, r.near, "not past the crest: {r:?}");
+        // the mirror image: a trough over the near line, flat at the face, does not read
+        // lower than the trough
+        let trough = profile(&|x| {
+            if (0.025..0.04).contains(&x) {
+                0.03
+            } else {
+                0.05
+            }
+        });
+        let r = face.readings(&trough);
+        assert!(r.near < 0.035 && r.face == r.near, "{r:?}");
     }
 
     /// The column reading is the top of the liquid standing on the floor: spray above a dry

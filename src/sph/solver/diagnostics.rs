@@ -204,14 +204,20 @@ impl<const D: usize> Simulation<D> {
 
     /// Kernel interpolation of the fluid volume fraction sum_j (m_j/rho_j) W(x - x_j) over fluid
     /// particles, including the images across the given mirror planes (at most two, taken
-    /// perpendicular, so their composition is also an image).
-    pub fn fluid_fraction(&self, x: &SVector<f64, D>, mirrors: &[Plane<D>]) -> f64 {
+    /// perpendicular, so their composition is also an image). With `beside`, only the fluid
+    /// on the plane's positive side counts (the liquid on one side of a thin baffle).
+    pub fn fluid_fraction(
+        &self,
+        x: &SVector<f64, D>,
+        mirrors: &[Plane<D>],
+        beside: Option<&Plane<D>>,
+    ) -> f64 {
         let p = &self.particles;
         let support = self.kernel.support();
         let mut phi = 0.0;
         let mut add_at = |q: &SVector<f64, D>| {
             self.grid.for_each_neighbor(&p.pos, q, support, |j, _, r2| {
-                if p.kind[j] == Kind::Fluid {
+                if p.kind[j] == Kind::Fluid && beside.is_none_or(|b| b.distance(&p.pos[j]) > 0.0) {
                     phi += p.mass[j] / p.rho[j] * self.kernel.w(r2.sqrt());
                 }
             });
