@@ -566,8 +566,11 @@ fn report(opts: &ConvergenceOptions, base: &Design, rows: &[Row]) -> String {
     let _ = writeln!(s, "# Convergence: {}\n", base.name);
     let _ = writeln!(
         s,
-        "Reproduce with `{cmd}` (machine: {} threads; wall times are of this machine).\n",
-        rayon::current_num_threads()
+        "Reproduce with `{cmd}` (machine: {} threads; wall times are of this machine). Made with \
+         measurement {} (results/README.md lists the versions; rows resumed from an earlier \
+         convergence.csv keep the version of the binary that ran them).\n",
+        rayon::current_num_threads(),
+        crate::tank::gauge::MEASUREMENT
     );
     let _ = writeln!(
         s,
