@@ -12,8 +12,9 @@ equally spaced floor plates of the search space's thinnest thickness (7.5 mm):
    (2D: one slot of the same open area per width, 0-12 mm high), and lower plates with large holes.
 
 Usage: python3 scripts/plate_ladder.py [--dx 0.003] [--dim 2] [--boundary B] [--out results/plate-ladder]
-(--boundary B: the designs' walls, a `[solver] boundary` value, e.g. mdbc; unset: the tool's
-default, DBC, with which results/plate-ladder was made; about 35 s a run in 2D at 3 mm on one core; 24 runs). It writes OUT/report.md and
+(--boundary B: the designs' walls, a `[solver] boundary` value, e.g. fixed-particles; unset: the
+tool's default, mDBC since session 27; results/plate-ladder was made with DBC, the default then,
+so `--boundary fixed-particles` reproduces it; about 35 s a run in 2D at 3 mm on one core; 24 runs). It writes OUT/report.md and
 OUT/summary.csv; the runs' own folders go to a temporary directory.
 """
 import argparse

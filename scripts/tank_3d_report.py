@@ -8,9 +8,9 @@ library only.
 Usage: python3 scripts/tank_3d_report.py [RESULTS_DIR]   (default results/tank-3d)
 
 The walls are named from each run's metrics.json (`boundary`; runs made before it was recorded,
-session 23, are DBC's, the default then): results/tank-3d holds the DBC runs,
-results/tank-3d-mdbc the same designs with mDBC walls (`DESIGN_DIR=designs/convergence/mdbc
-OUT_DIR=results/tank-3d-mdbc scripts/tank_3d_runs.sh DX`).
+session 23, are DBC's, the default then): results/tank-3d holds the DBC runs (`DESIGN_DIR=designs/dbc
+scripts/tank_3d_runs.sh DX`), results/tank-3d-mdbc the same designs with mDBC walls, the
+default since session 27 (`OUT_DIR=results/tank-3d-mdbc scripts/tank_3d_runs.sh DX`).
 """
 
 import csv
@@ -50,11 +50,16 @@ def load(folder):
 
 # how the report names each boundary model of metrics.json's `boundary`, and the runs' command
 WALLS = {
-    "fixed-particles": ("DBC walls, the default", "designs", "the DBC wall's gap (the liquid stands about half a dx off it)"),
+    "fixed-particles": (
+        "DBC walls (`[solver] boundary = \"fixed-particles\"`, the default until session 27: the "
+        "shipped designs as copied into designs/dbc/, nothing else changed)",
+        "designs/dbc",
+        "the DBC wall's gap (the liquid stands about half a dx off it)",
+    ),
     "mdbc": (
-        "mDBC walls (`[solver] boundary = \"mdbc\"`: the shipped designs as copied into "
-        "designs/convergence/mdbc/, nothing else changed)",
-        "designs/convergence/mdbc",
+        "mDBC walls, the default since session 27 (`[solver] boundary = \"mdbc\"`; runs made "
+        "before the switch read the same designs from designs/convergence/mdbc/)",
+        "designs",
         "the mDBC wall layer (the liquid takes its density at the ghost nodes and comes closer "
         "to the face than with DBC)",
     ),

@@ -6,9 +6,11 @@
 # PRECISION=f64 or mixed in the environment runs the 3D evaluations with `--precision P`
 # (unset: the solver's default, mixed in 3D since session 18, the f32 force loop, about 1.7x
 # faster in 3D: results/bench/precision.md; the report prints each run's precision).
-# DESIGN_DIR (default designs) is where the design files are read, OUT_DIR (default
-# results/tank-3d) where the runs go: DESIGN_DIR=designs/convergence/mdbc
-# OUT_DIR=results/tank-3d-mdbc runs the same designs with mDBC walls (session 23).
+# DESIGN_DIR (default designs, mDBC walls since session 27) is where the design files are read,
+# OUT_DIR (default results/tank-3d) where the runs go: DESIGN_DIR=designs/dbc runs the same
+# designs with DBC walls (results/tank-3d, made before the switch), OUT_DIR=results/tank-3d-mdbc
+# the mDBC runs of results/tank-3d-mdbc (made in session 23 from designs/convergence/mdbc, the
+# same designs).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bin=${SLOSHING_OPT:-target/release/sloshing-opt}

@@ -79,8 +79,8 @@ fn eval_no_baffle_2d_writes_results_above_steady_tilt() {
     }
     assert_eq!(m["status"], "ok");
     assert_eq!(m["measurement"], sloshing_opt::tank::gauge::MEASUREMENT);
-    // the walls' model is recorded (the shipped designs name none: DBC, the default)
-    assert_eq!(m["boundary"], "fixed-particles");
+    // the walls' model is recorded (the shipped designs name none: mDBC, the default)
+    assert_eq!(m["boundary"], "mdbc");
     assert_eq!(m["dim"], 2);
     let steady = (0.035 + (1.6 / 9.81) * 0.370 / 2.0) / 0.370;
     let peak = m["peak_h_over_l"].as_f64().unwrap();
@@ -326,82 +326,103 @@ fn convergence_writes_ladder_ranking_and_resumes() {
     assert_eq!(st.code(), Some(2));
 }
 
-/// The designs of the convergence study with mDBC walls (`designs/convergence/mdbc/`) are
-/// their originals (`designs/` or `designs/convergence/`, same file name) with mDBC walls and
-/// nothing else changed, so the two studies compare the boundary alone; the search file there
-/// (`designs.toml`) is the shipped search `designs/designs.toml` with only its name changed, so
-/// its base, comparison and volume-cap designs are the mDBC copies of the shipped ones.
+/// The copies of the shipped designs with named walls are their originals (`designs/` or
+/// `designs/convergence/`, same file name) with those walls and nothing else changed, so a
+/// study run on them compares the boundary alone: `designs/dbc/` (DBC walls, the default until
+/// session 27: the committed DBC results) and `designs/convergence/mdbc/` (mDBC walls, the
+/// default now: the mDBC results made before the switch). The search file of each folder
+/// (`designs.toml`) is the shipped search `designs/designs.toml` with only its name changed
+/// (`designs` for DBC, so results/search-designs resumes; the mDBC copy keeps the shipped
+/// one's), so its base, comparison and volume-cap designs are the copies.
 #[test]
-fn mdbc_convergence_designs_are_their_originals_with_mdbc_walls() {
+fn design_copies_are_their_originals_with_other_walls() {
     use sloshing_opt::search::SearchFile;
     use sloshing_opt::sph::options::BoundaryMethod;
     use sloshing_opt::tank::design::Design;
-    let dir = root().join("designs/convergence/mdbc");
-    let mut n = 0;
-    let mut searches = 0;
-    for entry in std::fs::read_dir(&dir).unwrap() {
-        let p = entry.unwrap().path();
-        if p.extension().is_none_or(|e| e != "toml") {
-            continue;
-        }
-        if p.file_name().unwrap() == "designs.toml" {
-            let (mut mine, base, compare) = SearchFile::load(&p).unwrap();
-            let (shipped, _, _) = SearchFile::load(&root().join("designs/designs.toml")).unwrap();
-            assert_eq!(mine.name, "designs-mdbc", "its own results folder");
-            assert_eq!(base.solver.boundary, BoundaryMethod::Mdbc);
-            assert!(compare
-                .iter()
-                .all(|d| d.solver.boundary == BoundaryMethod::Mdbc));
-            mine.name = shipped.name.clone();
-            assert_eq!(mine, shipped, "{}", p.display());
-            searches += 1;
-            continue;
-        }
-        let name = p.file_name().unwrap();
-        let original = [root().join("designs"), root().join("designs/convergence")]
-            .into_iter()
-            .map(|d| d.join(name))
-            .find(|o| o.exists())
-            .unwrap_or_else(|| panic!("{}: no original of that name", p.display()));
-        let mut copy = Design::from_file(&p).unwrap();
-        let original = Design::from_file(&original).unwrap();
-        assert_eq!(
-            copy.solver.boundary,
+    assert_eq!(BoundaryMethod::default(), BoundaryMethod::Mdbc);
+    for (folder, walls, search_name, designs) in [
+        ("designs/dbc", BoundaryMethod::FixedParticles, "designs", 6),
+        (
+            "designs/convergence/mdbc",
             BoundaryMethod::Mdbc,
-            "{}",
-            p.display()
+            "designs-mdbc",
+            6,
+        ),
+    ] {
+        let mut n = 0;
+        let mut searches = 0;
+        for entry in std::fs::read_dir(root().join(folder)).unwrap() {
+            let p = entry.unwrap().path();
+            if p.extension().is_none_or(|e| e != "toml") {
+                continue;
+            }
+            if p.file_name().unwrap() == "designs.toml" {
+                let (mut mine, base, compare) = SearchFile::load(&p).unwrap();
+                let (shipped, _, _) =
+                    SearchFile::load(&root().join("designs/designs.toml")).unwrap();
+                assert_eq!(
+                    mine.name,
+                    search_name,
+                    "{}: its results folder",
+                    p.display()
+                );
+                assert_eq!(base.solver.boundary, walls);
+                assert!(compare.iter().all(|d| d.solver.boundary == walls));
+                mine.name = shipped.name.clone();
+                assert_eq!(mine, shipped, "{}", p.display());
+                searches += 1;
+                continue;
+            }
+            let name = p.file_name().unwrap();
+            let original = [root().join("designs"), root().join("designs/convergence")]
+                .into_iter()
+                .map(|d| d.join(name))
+                .find(|o| o.exists())
+                .unwrap_or_else(|| panic!("{}: no original of that name", p.display()));
+            let mut copy = Design::from_file(&p).unwrap();
+            let original = Design::from_file(&original).unwrap();
+            assert_eq!(copy.solver.boundary, walls, "{}", p.display());
+            assert_eq!(original.solver.boundary, BoundaryMethod::default());
+            copy.solver.boundary = original.solver.boundary;
+            assert_eq!(copy, original, "{}", p.display());
+            n += 1;
+        }
+        assert_eq!(
+            n, designs,
+            "{folder}: the six designs of the convergence study"
         );
-        assert_eq!(original.solver.boundary, BoundaryMethod::default());
-        copy.solver.boundary = original.solver.boundary;
-        assert_eq!(copy, original, "{}", p.display());
-        n += 1;
+        assert_eq!(searches, 1, "{folder}: the search");
     }
-    assert_eq!(n, 6, "the six designs of the convergence study");
-    assert_eq!(searches, 1, "the search with mDBC walls");
     // and metrics.json says which walls made the figures
-    let out = tempfile::tempdir().unwrap();
-    let st = bin()
-        .args([
-            "eval",
-            "designs/convergence/mdbc/rajagounder-no-baffle.toml",
-            "--dim",
-            "2",
-            "--dx",
-            "0.01",
-            "--end-time",
-            "0.02",
-            "--quiet",
-            "--out",
-        ])
-        .arg(out.path())
-        .current_dir(root())
-        .status()
-        .unwrap();
-    assert!(st.success());
-    let m: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.path().join("metrics.json")).unwrap())
+    for (design, walls) in [
+        ("designs/dbc/rajagounder-no-baffle.toml", "fixed-particles"),
+        ("designs/rajagounder-no-baffle.toml", "mdbc"),
+    ] {
+        let out = tempfile::tempdir().unwrap();
+        let st = bin()
+            .args([
+                "eval",
+                design,
+                "--dim",
+                "2",
+                "--dx",
+                "0.01",
+                "--end-time",
+                "0.02",
+                "--quiet",
+                "--out",
+            ])
+            .arg(out.path())
+            .current_dir(root())
+            .status()
             .unwrap();
-    assert_eq!(m["boundary"], "mdbc");
+        assert!(st.success());
+        let m: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(out.path().join("metrics.json")).unwrap(),
+        )
+        .unwrap();
+        assert_eq!(m["boundary"], walls, "{design}");
+    }
 }
 
 /// `eval --precision mixed` runs the mixed-precision force loop and says so in metrics.json;
@@ -608,21 +629,22 @@ fn stability_runs_the_boundary_it_is_given() {
         serde_json::from_str(&std::fs::read_to_string(out.path().join("stability.json")).unwrap())
             .unwrap()
     };
-    assert!(run("rate-lucy", Some("mdbc")).success());
+    assert!(run("rate-lucy", Some("fixed-particles")).success());
     let report = std::fs::read_to_string(out.path().join("report.md")).unwrap();
-    assert!(report.contains("`sloshing-opt stability --quick --boundary mdbc`"));
-    assert!(report.contains("mDBC walls, `[solver] boundary = \"mdbc\"`"));
+    assert!(report.contains("`sloshing-opt stability --quick --boundary fixed-particles`"));
+    assert!(report.contains("`[solver] boundary = \"fixed-particles\"`"));
     let r = rows();
     assert_eq!(r.len(), 1);
-    assert_eq!(r[0]["boundary"], "mdbc");
-    // the default walls (DBC): the mDBC row does not stay beside it
+    assert_eq!(r[0]["boundary"], "fixed-particles");
+    // the default walls (mDBC): the DBC row does not stay beside it
     assert!(run("fill-90", None).success());
     let r = rows();
     assert_eq!(r.len(), 1, "{r:?}");
     assert_eq!(r[0]["case"], "fill-90");
-    assert_eq!(r[0]["boundary"], "fixed-particles");
+    assert_eq!(r[0]["boundary"], "mdbc");
     let report = std::fs::read_to_string(out.path().join("report.md")).unwrap();
     assert!(report.contains("`sloshing-opt stability --quick`"));
+    assert!(report.contains("mDBC walls, `[solver] boundary = \"mdbc\"`"));
     let o = bin()
         .args(["stability", "fill-90", "--quick", "--boundary", "dbc"])
         .output()

@@ -11,8 +11,8 @@ use serde::{Deserialize, Serialize};
 #[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq, Default)]
 #[serde(rename_all = "kebab-case")]
 pub enum BoundaryMethod {
-    /// fixed boundary particles, as many layers as the kernel support needs (default)
-    #[default]
+    /// fixed boundary particles, as many layers as the kernel support needs (dynamic boundary
+    /// conditions, DBC; the default before session 27)
     FixedParticles,
     /// Monaghan (1994) repulsive particles, one layer
     Repulsive,
@@ -23,6 +23,8 @@ pub enum BoundaryMethod {
     /// Mech. 9, 1), with the tank's faces also reflective planes and the baffle plates
     /// reflective boxes (their holes open) so that no particle creeps through a wall or into a
     /// plate; the middle layer of a baffle plate with an odd number of layers stays DBC
+    /// (default: the boundary that reads the steady tilt at the wall within 1 % at 5 mm)
+    #[default]
     Mdbc,
 }
 
@@ -111,7 +113,7 @@ pub struct SolverOptions {
     /// unset or 0: no shifting (the default), and left out of a search's fingerprint
     #[serde(skip_serializing_if = "Option::is_none")]
     pub shifting: Option<f64>,
-    /// walls and baffles: fixed-particles (default), mdbc, repulsive, reflective
+    /// walls and baffles: mdbc (default), fixed-particles, repulsive, reflective
     pub boundary: BoundaryMethod,
     /// fraction of normal velocity lost at a reflective wall; default 0.1
     pub wall_damping: f64,
@@ -143,7 +145,7 @@ impl Default for SolverOptions {
             neighbour_skin: 0.1,
             precision: None,
             shifting: None,
-            boundary: BoundaryMethod::FixedParticles,
+            boundary: BoundaryMethod::Mdbc,
             wall_damping: 0.1,
             damping_rate: 0.0,
             damping_until: 0.0,

@@ -63,6 +63,9 @@ fn tank_case<const D: usize>(dx: f64) -> Result<(SimParams<D>, Particles<D>), St
     let mut d = Design::from_toml(TANK, "rajagounder-no-baffle.toml").map_err(|e| e.to_string())?;
     d.resolution.dx = dx;
     d.resolution.dim = D;
+    // DBC walls, as every committed bench figure since session 2 (results/bench): the force
+    // loop's cost, comparable across sessions; mDBC's ghost pass is measured by `eval`
+    d.solver.boundary = crate::sph::options::BoundaryMethod::FixedParticles;
     let s = generate::<D>(&d).map_err(|e| e.to_string())?;
     Ok((s.params, s.particles))
 }

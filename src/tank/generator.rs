@@ -862,7 +862,8 @@ dim = 3
     #[test]
     fn mdbc_plates_are_reflective_boxes() {
         let holes = "[baffles]\ncount = 2\nheight = 0.06\nthickness = 0.01\nholes = 3\nhole_rows = 2\nhole_length = 0.04\nhole_height = 0.008\nhole_centre_height = 0.01";
-        assert!(generate::<3>(&design(holes))
+        let dbc = format!("{holes}\n[solver]\nboundary = \"fixed-particles\"");
+        assert!(generate::<3>(&design(&dbc))
             .unwrap()
             .params
             .solids
@@ -1007,11 +1008,11 @@ dim = 3
     /// mDBC ghosts: a tank wall particle's ghost is its mirror image through the nearest
     /// point of the tank (inside the tank, the midpoint on the tank's surface); a baffle
     /// particle's lies outside its plate; the middle layer of a three-layer plate stays DBC (no
-    /// ghost); no ghost without `boundary = "mdbc"`.
+    /// ghost); no ghost with DBC walls (`boundary = "fixed-particles"`).
     #[test]
     fn mdbc_ghosts_mirror_through_the_faces() {
         let dbc = generate::<2>(&design(
-            "[baffles]\ncount = 2\nheight = 0.05\nthickness = 0.01",
+            "[baffles]\ncount = 2\nheight = 0.05\nthickness = 0.01\n[solver]\nboundary = \"fixed-particles\"",
         ));
         assert!(dbc.unwrap().params.ghosts.is_empty());
         for (t, layers) in [(0.01, 2), (0.015, 3)] {
