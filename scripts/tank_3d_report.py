@@ -8,9 +8,10 @@ library only.
 Usage: python3 scripts/tank_3d_report.py [RESULTS_DIR]   (default results/tank-3d)
 
 The walls are named from each run's metrics.json (`boundary`; runs made before it was recorded,
-session 23, are DBC's, the default then): results/tank-3d holds the DBC runs (`DESIGN_DIR=designs/dbc
-scripts/tank_3d_runs.sh DX`), results/tank-3d-mdbc the same designs with mDBC walls, the
-default since session 27 (`OUT_DIR=results/tank-3d-mdbc scripts/tank_3d_runs.sh DX`).
+session 23, are DBC's, the default then): results/tank-3d holds the mDBC runs, the default
+since session 27 (`scripts/tank_3d_runs.sh DX`, measurement v6 since session 28),
+results/tank-3d-dbc the same designs with DBC walls (`DESIGN_DIR=designs/dbc
+OUT_DIR=results/tank-3d-dbc scripts/tank_3d_runs.sh DX`, measurement v5).
 """
 
 import csv

@@ -7,10 +7,10 @@
 # (unset: the solver's default, mixed in 3D since session 18, the f32 force loop, about 1.7x
 # faster in 3D: results/bench/precision.md; the report prints each run's precision).
 # DESIGN_DIR (default designs, mDBC walls since session 27) is where the design files are read,
-# OUT_DIR (default results/tank-3d) where the runs go: DESIGN_DIR=designs/dbc runs the same
-# designs with DBC walls (results/tank-3d, made before the switch), OUT_DIR=results/tank-3d-mdbc
-# the mDBC runs of results/tank-3d-mdbc (made in session 23 from designs/convergence/mdbc, the
-# same designs).
+# OUT_DIR (default results/tank-3d, the mDBC runs under measurement v6 since session 28) where
+# the runs go: DESIGN_DIR=designs/dbc OUT_DIR=results/tank-3d-dbc runs the same designs with DBC
+# walls (results/tank-3d-dbc, measurement v5, sessions 19 and 21, results/tank-3d until
+# session 28).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bin=${SLOSHING_OPT:-target/release/sloshing-opt}
