@@ -58,8 +58,7 @@ WALLS = {
         "the DBC wall's gap (the liquid stands about half a dx off it)",
     ),
     "mdbc": (
-        "mDBC walls, the default since session 27 (`[solver] boundary = \"mdbc\"`; runs made "
-        "before the switch read the same designs from designs/convergence/mdbc/)",
+        "mDBC walls, the default since session 27 (`[solver] boundary = \"mdbc\"`)",
         "designs",
         "the mDBC wall layer (the liquid takes its density at the ghost nodes and comes closer "
         "to the face than with DBC)",
