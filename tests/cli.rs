@@ -326,29 +326,23 @@ fn convergence_writes_ladder_ranking_and_resumes() {
     assert_eq!(st.code(), Some(2));
 }
 
-/// The copies of the shipped designs with named walls are their originals (`designs/` or
-/// `designs/convergence/`, same file name) with those walls and nothing else changed, so a
-/// study run on them compares the boundary alone: `designs/dbc/` (DBC walls, the default until
-/// session 27: the committed DBC results) and `designs/convergence/mdbc/` (mDBC walls, the
-/// default now: the mDBC results made before the switch). The search file of each folder
+/// The copies of the shipped designs with DBC walls, `designs/dbc/`, are their originals
+/// (`designs/` or `designs/convergence/`, same file name) with those walls and nothing else
+/// changed, so a study run on them compares the boundary alone (DBC was the default until
+/// session 27; the committed DBC results are made from these copies). The folder's search file
 /// (`designs.toml`) is the shipped search `designs/designs.toml` with only its name changed
-/// (`designs` for DBC, so results/search-designs resumes; the mDBC copy keeps the shipped
-/// one's), so its base, comparison and volume-cap designs are the copies.
+/// (`designs`, so results/search-designs resumes), so its base, comparison and volume-cap
+/// designs are the copies. (The mDBC copies of `designs/convergence/mdbc/` went in session 29:
+/// the shipped designs are mDBC, and every mDBC record is made from them.)
 #[test]
 fn design_copies_are_their_originals_with_other_walls() {
     use sloshing_opt::search::SearchFile;
     use sloshing_opt::sph::options::BoundaryMethod;
     use sloshing_opt::tank::design::Design;
     assert_eq!(BoundaryMethod::default(), BoundaryMethod::Mdbc);
-    for (folder, walls, search_name, designs) in [
-        ("designs/dbc", BoundaryMethod::FixedParticles, "designs", 6),
-        (
-            "designs/convergence/mdbc",
-            BoundaryMethod::Mdbc,
-            "designs-mdbc",
-            6,
-        ),
-    ] {
+    for (folder, walls, search_name, designs) in
+        [("designs/dbc", BoundaryMethod::FixedParticles, "designs", 6)]
+    {
         let mut n = 0;
         let mut searches = 0;
         for entry in std::fs::read_dir(root().join(folder)).unwrap() {
@@ -543,6 +537,7 @@ fn design_sensors_write_readings_and_figures() {
 /// h_right. A rerun into the same folder without the flag removes the file (no stale output).
 #[test]
 fn gauge_lines_show_how_the_face_height_is_extrapolated() {
+    use sloshing_opt::tank::gauge::face_height;
     let dir = tempfile::tempdir().unwrap();
     let file = dir.path().join("g.toml");
     std::fs::write(&file, GOOD.replace("end_time = 0.01", "end_time = 0.3")).unwrap();
@@ -584,15 +579,10 @@ fn gauge_lines_show_how_the_face_height_is_extrapolated() {
     let mut tilted = 0;
     for k in 0..face.len() {
         assert!((face[k] - h_right[k]).abs() < 1.5e-6, "row {k}");
-        let (past, past_mid) = (near[k] - far[k], 2.0 * (mid[k] - near[k]));
-        let change = if past >= 0.0 {
-            past.min(past_mid.max(0.0))
-        } else {
-            past.max(past_mid.min(0.0))
-        };
-        // written to 6 decimals each
+        // the lines at 15 and 30 mm: lever 15 / (30 - 15); written to 6 decimals each
+        let expected = face_height((near[k], far[k], mid[k]), 1.0, f64::INFINITY);
         assert!(
-            (face[k] - (near[k] + change)).abs() < 3.5e-6,
+            (face[k] - expected).abs() < 3.5e-6,
             "row {k}: {} {} {} {}",
             near[k],
             far[k],

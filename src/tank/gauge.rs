@@ -323,18 +323,28 @@ impl<const D: usize> FaceGauge<D> {
         }
     }
 
-    /// The face height from the near, far and mid lines' heights (v6, see [`FaceGauge`]).
+    /// The face height from the near, far and mid lines' heights (v6, see [`face_height`]).
     fn face_from(&self, near: f64, far: f64, mid: f64) -> f64 {
-        let past = (near - far) * self.lever;
-        // d_near / (d_near - d_near / 2)
-        let past_mid = 2.0 * (mid - near);
-        let change = if past >= 0.0 {
-            past.min(past_mid.max(0.0))
-        } else {
-            past.max(past_mid.min(0.0))
-        };
-        (near + change).clamp(0.0, self.near.z_top)
+        face_height((near, far, mid), self.lever, self.near.z_top)
     }
+}
+
+/// The height at a face from its gauge lines' heights (m; measurement v6, [`FaceGauge`]): the
+/// far pair's extrapolation h_near + (h_near - h_far) `lever` (`lever` = d_near / (d_far -
+/// d_near)), its change past the near line bounded by the mid pair's, 2 (h_mid - h_near) (the
+/// mid line stands at d_near / 2), and the result within [0, `z_top`]. The bound keeps the face
+/// from being read past a crest that stands off it (docs/design-format.md, "Gauges and
+/// metrics").
+pub fn face_height((near, far, mid): (f64, f64, f64), lever: f64, z_top: f64) -> f64 {
+    let past = (near - far) * lever;
+    // d_near / (d_near - d_near / 2)
+    let past_mid = 2.0 * (mid - near);
+    let change = if past >= 0.0 {
+        past.min(past_mid.max(0.0))
+    } else {
+        past.max(past_mid.min(0.0))
+    };
+    (near + change).clamp(0.0, z_top)
 }
 
 #[cfg(test)]
@@ -497,14 +507,17 @@ mod tests {
             (r.face - 0.06).abs() < 0.15 * DX,
             "the plane at the face: {r:?}"
         );
-        let crest = profile(&|x| {
-            if (0.025..0.04).contains(&x) {
-                0.06
-            } else {
-                0.04
-            }
-        });
-        let r = face.readings(&crest);
+        // the surface at h_over over the near line (x in [25, 40) mm), h_else elsewhere
+        let step = |h_over: f64, h_else: f64| {
+            profile(&move |x| {
+                if (0.025..0.04).contains(&x) {
+                    h_over
+                } else {
+                    h_else
+                }
+            })
+        };
+        let r = face.readings(&step(0.06, 0.04));
         assert!(
             (r.far - 0.04).abs() < 0.1 * DX && (r.mid - 0.04).abs() < 0.1 * DX,
             "{r:?}"
@@ -515,14 +528,7 @@ mod tests {
         assert_eq!(r.face, r.near, "not past the crest: {r:?}");
         // the mirror image: a trough over the near line, flat at the face, does not read
         // lower than the trough
-        let trough = profile(&|x| {
-            if (0.025..0.04).contains(&x) {
-                0.03
-            } else {
-                0.05
-            }
-        });
-        let r = face.readings(&trough);
+        let r = face.readings(&step(0.03, 0.05));
         assert!(r.near < 0.035 && r.face == r.near, "{r:?}");
     }
 
