@@ -61,6 +61,10 @@ pub struct SloshResult {
     pub area_intervals: usize,
     /// largest |volume drift|
     pub max_volume_drift: f64,
+    /// the walls' model that made the figures (the design's `[solver] boundary`)
+    pub walls: crate::sph::options::BoundaryMethod,
+    /// the measurement version of the heights ([`crate::tank::gauge::MEASUREMENT`])
+    pub measurement: &'static str,
     /// (tau, H/L)
     #[serde(skip)]
     pub curve: Vec<(f64, f64)>,
@@ -185,8 +189,33 @@ fn slosh_run(
         area_discrepancy: area,
         area_intervals: intervals,
         max_volume_drift: m.max_volume_drift,
+        walls: m.boundary,
+        measurement: m.measurement,
         curve,
     })
+}
+
+/// The report's line on what made the figures: the walls' model and the measurement version of
+/// every run (one each for the shipped designs; several are listed if the runs differ).
+fn walls_and_measurement(results: &[SloshResult]) -> String {
+    let (mut walls, mut versions) = (Vec::new(), Vec::new());
+    for r in results {
+        if !walls.contains(&r.walls) {
+            walls.push(r.walls);
+        }
+        if !versions.contains(&r.measurement) {
+            versions.push(r.measurement);
+        }
+    }
+    let walls: Vec<String> = walls
+        .iter()
+        .map(|w| format!("{} (`[solver] boundary = \"{}\"`)", w.walls(), w.key()))
+        .collect();
+    format!(
+        "{} of the shipped designs; measured with measurement {} (the versions: results/README.md)",
+        walls.join(", "),
+        versions.join(", ")
+    )
 }
 
 /// The H/L figure of one design: every variant, the exact steady tilt, the linear theory (no
@@ -333,7 +362,7 @@ pub fn sloshing_report(
     };
     let mut md = String::new();
     let _ = writeln!(md, "# Sloshing tank, 2D: the Rajagounder designs\n");
-    let _ = writeln!(md, "Tank 0.370 x 0.140 m, 25 % fill (h0 = 35 mm), a = 1.6 m/s^2 for 1 s, dx = {} mm; reproduce with `sloshing-opt validate sloshing`{}.\n", dx * 1e3, if dx > 0.003 { " --quick" } else { "" });
+    let _ = writeln!(md, "Tank 0.370 x 0.140 m, 25 % fill (h0 = 35 mm), a = 1.6 m/s^2 for 1 s, dx = {} mm; {}; reproduce with `sloshing-opt validate sloshing`{}.\n", dx * 1e3, walls_and_measurement(&results), if dx > 0.003 { " --quick" } else { "" });
     let _ = writeln!(md, "References: the exact steady tilt (rigid-body equilibrium of the liquid in the compartment at the right wall, h = h0 + (a/g) Lc/2; the time mean of H/L while the acceleration acts, about one period of the first mode, should match it); the linear analytic transient of the no-baffle tank (`designs/validation/data/analytic_uniform_acceleration_tank_rajagounder_config.csv`; undamped and linear at a tilt of 86 % of the depth, so qualitative only: its area discrepancy is reported, not judged); and the seed's two numbers for the two-baffle design (peak H/L 0.1464 at tau = 0.37; an area of 0.054 under its curve, whose definition the seed does not give).\n");
     let _ = writeln!(md, "| design | variant | particles | wall time (s) | status | peak H/L | tau of peak | integrated sloshing | mean H/L (accelerated) | steady tilt | error | area vs linear theory | volume drift |");
     let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|---|---|");
@@ -367,5 +396,48 @@ mod tests {
         assert!((total - 0.5).abs() < 1e-12 && (parts[0].2 - 0.25).abs() < 1e-12);
         // identical curves: no area
         assert!(area_discrepancy(&sim, &sim).0.abs() < 1e-15);
+    }
+
+    /// The report names the walls and the measurement of its runs, each once, and every one
+    /// when the runs differ.
+    #[test]
+    fn the_report_names_its_walls_and_measurement() {
+        use crate::sph::options::BoundaryMethod;
+        let run = |walls| SloshResult {
+            design: "d".into(),
+            variant: "v".into(),
+            dx: 0.002,
+            particles: 1,
+            steps: 1,
+            wall_seconds: 0.0,
+            status: "ok".into(),
+            failure: None,
+            peak_h_over_l: 0.1,
+            peak_tau: 0.1,
+            integrated_sloshing: 0.0,
+            mean_h_over_l_accelerated: 0.1,
+            steady_h_over_l: 0.1,
+            area_discrepancy: None,
+            area_intervals: 0,
+            max_volume_drift: 0.0,
+            walls,
+            measurement: crate::tank::gauge::MEASUREMENT,
+            curve: Vec::new(),
+        };
+        let one = walls_and_measurement(&[run(BoundaryMethod::Mdbc), run(BoundaryMethod::Mdbc)]);
+        assert_eq!(one.matches("mDBC walls").count(), 1, "{one}");
+        assert!(one.contains(&format!(
+            "measurement {} (",
+            crate::tank::gauge::MEASUREMENT
+        )));
+        let both = walls_and_measurement(&[
+            run(BoundaryMethod::Mdbc),
+            run(BoundaryMethod::FixedParticles),
+            run(BoundaryMethod::Mdbc),
+        ]);
+        assert!(
+            both.contains("mDBC walls (`[solver] boundary = \"mdbc\"`), DBC walls"),
+            "{both}"
+        );
     }
 }
