@@ -138,6 +138,32 @@ hole_height = 0.01
 hole_centre_height = 0.02
 "#;
 
+/// A design that runs but with a setting a study found unsafe (mDBC walls at CFL 0.4) runs and
+/// says so on stderr, naming the file and the key; the same design at the default CFL does not.
+#[test]
+fn a_design_past_a_measured_limit_runs_with_a_warning() {
+    let dir = tempfile::tempdir().unwrap();
+    for (cfl, warns) in [("0.4", true), ("0.2", false)] {
+        let file = dir.path().join(format!("cfl-{cfl}.toml"));
+        std::fs::write(&file, format!("{GOOD}[solver]\ncfl = {cfl}\n")).unwrap();
+        let o = bin()
+            .args(["eval", "--quiet", "--dim", "2", "--out"])
+            .arg(dir.path().join(format!("out-{cfl}")))
+            .arg(&file)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(0), "{err}");
+        assert_eq!(err.contains("warning:"), warns, "cfl {cfl}: {err}");
+        if warns {
+            assert!(
+                err.contains(&format!("cfl-{cfl}.toml")) && err.contains("solver.cfl = 0.4"),
+                "{err}"
+            );
+        }
+    }
+}
+
 /// Test 8: malformed designs exit non-zero, name the key, and write nothing.
 #[test]
 fn malformed_designs_are_refused_by_key() {

@@ -436,6 +436,9 @@ pub fn load_design(
     }
     d.validate()
         .map_err(|e| e.in_file(&format!("{} (with command-line overrides)", path.display())))?;
+    for w in d.solver.warnings() {
+        eprintln!("warning: {}: {w}", path.display());
+    }
     Ok(d)
 }
 

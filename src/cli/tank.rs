@@ -111,18 +111,21 @@ fn search_with(
     runner: Option<Box<dyn crate::search::runner::Runner + '_>>,
 ) -> i32 {
     use crate::search::{run_search_with, SearchError, SearchOptions};
+    // loaded once here for the default folder's name and the base design's warnings (every
+    // candidate inherits its solver options)
+    let (search, base) = match crate::search::SearchFile::load(&args.file) {
+        Ok((s, base, _)) => (s, base),
+        Err(e) => {
+            eprintln!("error: {e}");
+            return EXIT_INPUT;
+        }
+    };
+    for w in base.solver.warnings() {
+        eprintln!("warning: {}: the base design's {w}", args.file.display());
+    }
     let out_dir = match &args.out {
         Some(o) => o.clone(),
-        None => {
-            // the default folder needs the name from the file; load it once for that
-            match crate::search::SearchFile::load(&args.file) {
-                Ok((s, _, _)) => PathBuf::from("results").join(format!("search-{}", s.name)),
-                Err(e) => {
-                    eprintln!("error: {e}");
-                    return EXIT_INPUT;
-                }
-            }
-        }
+        None => PathBuf::from("results").join(format!("search-{}", search.name)),
     };
     let opts = SearchOptions {
         out_dir: out_dir.clone(),

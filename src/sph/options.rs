@@ -153,7 +153,26 @@ impl Default for SolverOptions {
     }
 }
 
+/// The largest Courant number measured to hold with mDBC walls: the stability matrix's no-baffle
+/// tank at dx = 3 mm leaves the density band at CFL 0.4 and holds at 0.35 and 0.3
+/// (results/stability-mdbc/report.md, case cfl-0.4; README, "Convergence and stability").
+pub const MDBC_CFL_LIMIT: f64 = 0.35;
+
 impl SolverOptions {
+    /// Settings that run but that a measured study found unsafe, one line each naming the key,
+    /// its value and the study (the commands that load a design print them as warnings; empty
+    /// when there are none). Today: `cfl` above [`MDBC_CFL_LIMIT`] with `boundary = "mdbc"`.
+    pub fn warnings(&self) -> Vec<String> {
+        let mut w = Vec::new();
+        if self.boundary == BoundaryMethod::Mdbc && self.cfl > MDBC_CFL_LIMIT {
+            w.push(format!(
+                "solver.cfl = {} with boundary = \"mdbc\": the stability matrix's no-baffle tank at dx = 3 mm leaves the density band at CFL 0.4 with mDBC walls and holds at {MDBC_CFL_LIMIT} (results/stability-mdbc/report.md); keep cfl <= {MDBC_CFL_LIMIT}",
+                self.cfl
+            ));
+        }
+        w
+    }
+
     /// The solver parameters these options give at spacing `dx` with speed of sound `c0` (no
     /// walls or symmetry planes: the caller adds them). `diffusion` is the default term of the
     /// caller's kind of input when the file does not name one.
@@ -220,5 +239,30 @@ mod tests {
             let back: BoundaryMethod = serde_json::from_value(b.key().into()).unwrap();
             assert_eq!(back, b);
         }
+    }
+
+    /// A Courant number above the limit measured for mDBC warns with mDBC walls only, and the
+    /// line names the key, the value and the limit.
+    #[test]
+    fn a_courant_number_past_mdbc_limit_warns() {
+        use super::{SolverOptions, MDBC_CFL_LIMIT};
+        let at = |boundary, cfl| SolverOptions {
+            boundary,
+            cfl,
+            ..SolverOptions::default()
+        };
+        assert!(SolverOptions::default().warnings().is_empty());
+        assert!(at(BoundaryMethod::Mdbc, MDBC_CFL_LIMIT)
+            .warnings()
+            .is_empty());
+        let w = at(BoundaryMethod::Mdbc, 0.4).warnings();
+        assert_eq!(w.len(), 1);
+        assert!(
+            w[0].contains("solver.cfl = 0.4") && w[0].contains("keep cfl <= 0.35"),
+            "{w:?}"
+        );
+        assert!(at(BoundaryMethod::FixedParticles, 0.4)
+            .warnings()
+            .is_empty());
     }
 }
