@@ -13,9 +13,11 @@ equally spaced floor plates of the search space's thinnest thickness (7.5 mm):
 
 Usage: python3 scripts/plate_ladder.py [--dx 0.003] [--dim 2] [--boundary B] [--out results/plate-ladder]
 (--boundary B: the designs' walls, a `[solver] boundary` value, e.g. fixed-particles; unset: the
-tool's default, mDBC since session 27; results/plate-ladder was made with DBC, the default then,
-so `--boundary fixed-particles` reproduces it; about 35 s a run in 2D at 3 mm on one core; 24 runs). It writes OUT/report.md and
-OUT/summary.csv; the runs' own folders go to a temporary directory.
+tool's default, mDBC since session 27: results/plate-ladder is the default's record, and
+results/plate-ladder-dbc is made by `--boundary fixed-particles --out results/plate-ladder-dbc`;
+about 20 s a run in 2D at 3 mm on one core; 24 runs). It writes OUT/report.md and
+OUT/summary.csv; the runs' own folders go to a temporary directory. The report's first line
+gives the command with its --out, the walls and the measurement version of the runs.
 """
 import argparse
 import csv
@@ -117,11 +119,15 @@ def main():
     cmd = f"python3 scripts/plate_ladder.py --dx {a.dx} --dim {a.dim}"
     if a.boundary:
         cmd += f" --boundary {a.boundary}"
+    out_rel = os.path.relpath(os.path.abspath(a.out), ROOT)
+    if out_rel != os.path.join("results", "plate-ladder"):
+        cmd += f" --out {out_rel}"
     walls = seed.get("boundary", "fixed-particles")
+    measurement = seed.get("measurement", "unrecorded")
     lines = [
         "# What plates and holes can do for the peak (the shipped search's tank)",
         "",
-        f"Made by `{cmd}` ({a.dim}D, dx = {a.dx} m, walls `{walls}`; the seed's tank and excitation, equally spaced",
+        f"Made by `{cmd}` ({a.dim}D, dx = {a.dx} m, walls `{walls}`, measurement {measurement}; the seed's tank and excitation, equally spaced",
         f"floor plates {1e3 * T:g} mm thick as designed; realised thicknesses and heights snap to",
         "the lattice, see each run's metrics). The estimate is the first overshoot of a step in a",
         "closed compartment of length l = L/(n+1), h0 + 2 (a/g) l/2, over L.",
