@@ -366,53 +366,46 @@ fn design_copies_are_their_originals_with_other_walls() {
     use sloshing_opt::sph::options::BoundaryMethod;
     use sloshing_opt::tank::design::Design;
     assert_eq!(BoundaryMethod::default(), BoundaryMethod::Mdbc);
-    for (folder, walls, search_name, designs) in
-        [("designs/dbc", BoundaryMethod::FixedParticles, "designs", 6)]
-    {
-        let mut n = 0;
-        let mut searches = 0;
-        for entry in std::fs::read_dir(root().join(folder)).unwrap() {
-            let p = entry.unwrap().path();
-            if p.extension().is_none_or(|e| e != "toml") {
-                continue;
-            }
-            if p.file_name().unwrap() == "designs.toml" {
-                let (mut mine, base, compare) = SearchFile::load(&p).unwrap();
-                let (shipped, _, _) =
-                    SearchFile::load(&root().join("designs/designs.toml")).unwrap();
-                assert_eq!(
-                    mine.name,
-                    search_name,
-                    "{}: its results folder",
-                    p.display()
-                );
-                assert_eq!(base.solver.boundary, walls);
-                assert!(compare.iter().all(|d| d.solver.boundary == walls));
-                mine.name = shipped.name.clone();
-                assert_eq!(mine, shipped, "{}", p.display());
-                searches += 1;
-                continue;
-            }
-            let name = p.file_name().unwrap();
-            let original = [root().join("designs"), root().join("designs/convergence")]
-                .into_iter()
-                .map(|d| d.join(name))
-                .find(|o| o.exists())
-                .unwrap_or_else(|| panic!("{}: no original of that name", p.display()));
-            let mut copy = Design::from_file(&p).unwrap();
-            let original = Design::from_file(&original).unwrap();
-            assert_eq!(copy.solver.boundary, walls, "{}", p.display());
-            assert_eq!(original.solver.boundary, BoundaryMethod::default());
-            copy.solver.boundary = original.solver.boundary;
-            assert_eq!(copy, original, "{}", p.display());
-            n += 1;
+    let (folder, walls, search_name) = ("designs/dbc", BoundaryMethod::FixedParticles, "designs");
+    let mut n = 0;
+    let mut searches = 0;
+    for entry in std::fs::read_dir(root().join(folder)).unwrap() {
+        let p = entry.unwrap().path();
+        if p.extension().is_none_or(|e| e != "toml") {
+            continue;
         }
-        assert_eq!(
-            n, designs,
-            "{folder}: the six designs of the convergence study"
-        );
-        assert_eq!(searches, 1, "{folder}: the search");
+        if p.file_name().unwrap() == "designs.toml" {
+            let (mut mine, base, compare) = SearchFile::load(&p).unwrap();
+            let (shipped, _, _) = SearchFile::load(&root().join("designs/designs.toml")).unwrap();
+            assert_eq!(
+                mine.name,
+                search_name,
+                "{}: its results folder",
+                p.display()
+            );
+            assert_eq!(base.solver.boundary, walls);
+            assert!(compare.iter().all(|d| d.solver.boundary == walls));
+            mine.name = shipped.name.clone();
+            assert_eq!(mine, shipped, "{}", p.display());
+            searches += 1;
+            continue;
+        }
+        let name = p.file_name().unwrap();
+        let original = [root().join("designs"), root().join("designs/convergence")]
+            .into_iter()
+            .map(|d| d.join(name))
+            .find(|o| o.exists())
+            .unwrap_or_else(|| panic!("{}: no original of that name", p.display()));
+        let mut copy = Design::from_file(&p).unwrap();
+        let original = Design::from_file(&original).unwrap();
+        assert_eq!(copy.solver.boundary, walls, "{}", p.display());
+        assert_eq!(original.solver.boundary, BoundaryMethod::default());
+        copy.solver.boundary = original.solver.boundary;
+        assert_eq!(copy, original, "{}", p.display());
+        n += 1;
     }
+    assert_eq!(n, 6, "{folder}: the six designs of the convergence study");
+    assert_eq!(searches, 1, "{folder}: the search");
     // and metrics.json says which walls made the figures
     for (design, walls) in [
         ("designs/dbc/rajagounder-no-baffle.toml", "fixed-particles"),
